@@ -1,0 +1,29 @@
+# Two commands a new user needs (see README):
+#   make run   - the main job (today: a rule-player PyFlags match with its score and a video)
+#   make test  - the whole test suite
+# Both create .venv and install the project into it on first use.
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: run test bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/jaxphase play --steps 2000 --seed 0 --video runs/play.mp4
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q --nbmake tests notebooks
+
+bench: $(STAMP)
+	$(BIN)/jaxphase bench env pyflags
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache .hypothesis

@@ -1,0 +1,1 @@
+"""Environments for jaxphase (no import of jaxphase here)."""

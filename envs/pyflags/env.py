@@ -1,0 +1,92 @@
+"""PyFlags as a Brax `Env`: blue is the agent, red is the rule player running inside `step`."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from brax.envs.base import Env, State
+from brax.envs.wrappers import training as brax_training
+
+from envs.pyflags import dynamics, observation, rules
+from envs.pyflags.config import STACK, PyFlagsConfig, load_map
+from envs.pyflags.state import GameState
+
+
+class PyFlags(Env):
+    """Two-tank capture the flag (docs/pyflags.md). Observation 136 floats, action (angular, linear, fire).
+
+    Like Brax's own envs the raw env never sets `done`; `info["truncation"]` turns 1 at the horizon and
+    `wrap_for_training` applies the time limit with Brax's wrappers.
+    """
+
+    def __init__(self, config: PyFlagsConfig | None = None):
+        self.config = config or PyFlagsConfig()
+        self.game_map = load_map(self.config.map_file)
+        self.frame_size = 26 + 2 * self.game_map.obstacle_centres.shape[0]
+
+    # --- Brax Env API -------------------------------------------------------------------------
+    @property
+    def observation_size(self) -> int:
+        return STACK * self.frame_size
+
+    @property
+    def action_size(self) -> int:
+        return 3
+
+    @property
+    def backend(self) -> str:
+        return "jax"
+
+    @property
+    def horizon(self) -> int:
+        return self.config.horizon
+
+    def arena(self) -> dynamics.Arena:
+        """The map as jnp arrays (call inside the traced function)."""
+        return dynamics.make_arena(self.game_map)
+
+    def reset(self, rng: jax.Array) -> State:
+        arena = self.arena()
+        game = dynamics.initial_game(rng, arena, self.config, self.frame_size, STACK)
+        game = game.replace(frames=observation.push_frame(game.frames, observation.frame(game, arena, self.config)))
+        zero = jnp.zeros((), arena.size.dtype)
+        metrics = {"blue_captures": zero, "red_captures": zero}
+        return State(game, game.frames.reshape(-1), zero, zero, metrics, {"truncation": zero})
+
+    def step(self, state: State, action: jax.Array) -> State:
+        arena = self.arena()
+        game: GameState = state.pipeline_state
+        red = self.opponent_action(game, arena)
+        actions = jnp.stack([action.astype(red.dtype), red])
+        draws = dynamics.step_draws(game.key, game.t, self.config)
+        game, reward = dynamics.step_game(game, actions, draws, arena, self.config)
+        game = game.replace(frames=observation.push_frame(game.frames, observation.frame(game, arena, self.config)))
+        f = reward.dtype
+        metrics = {"blue_captures": game.events.captured[0].astype(f), "red_captures": game.events.captured[1].astype(f)}
+        truncation = (game.t >= self.config.horizon).astype(f)
+        info = {**state.info, "truncation": truncation}
+        return state.replace(
+            pipeline_state=game, obs=game.frames.reshape(-1), reward=reward, metrics=metrics, info=info
+        )
+
+    # --- players ------------------------------------------------------------------------------
+    def opponent_action(self, game: GameState, arena: dynamics.Arena) -> jax.Array:
+        """Red's action: the rule player, with `config.opponent_noise` when it is above 0."""
+        if self.config.opponent_noise > 0.0:
+            key = jax.random.fold_in(jax.random.fold_in(game.key, game.t), 0x0BAD)
+            action, _ = rules.demonstrator_action(game, arena, key, self.config.opponent_noise, tank=1)
+            return action
+        return rules.rule_action(game, arena, tank=1)
+
+    def demonstrator(self, state: State, key: jax.Array, eps: float = 0.2) -> tuple[jax.Array, jax.Array]:
+        """Blue's stochastic rule-player action and its behaviour log-probability."""
+        return rules.demonstrator_action(state.pipeline_state, self.arena(), key, eps, tank=0)
+
+    def rule_action(self, state: State) -> jax.Array:
+        """Blue's deterministic rule-player action."""
+        return rules.rule_action(state.pipeline_state, self.arena(), tank=0)
+
+
+def wrap_for_training(env: PyFlags, episode_length: int | None = None) -> Env:
+    """Brax's training wrappers (vmap, time limit at the horizon, auto-reset)."""
+    return brax_training.wrap(env, episode_length=episode_length or env.horizon)
