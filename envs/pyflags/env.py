@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+
 import jax
 import jax.numpy as jnp
-from brax.envs.base import Env, State
-from brax.envs.wrappers import training as brax_training
+
+# brax imports mujoco.mjx, which prints "Failed to import warp" on stdout when the optional GPU package
+# warp is absent (always, on CPU); keep that line out of our users' output.
+with contextlib.redirect_stdout(io.StringIO()):
+    from brax.envs.base import Env, State
+    from brax.envs.wrappers import training as brax_training
 
 from envs.pyflags import dynamics, observation, rules
 from envs.pyflags.config import STACK, PyFlagsConfig, load_map

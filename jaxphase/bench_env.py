@@ -1,0 +1,103 @@
+"""`jaxphase bench env pyflags`: env steps/s of the JAX simulator (jit(vmap), lax.scan) vs the reference env.
+
+Both sides play the same workload: blue takes actions from a fixed table of random actions, red is the
+rule player inside `step`, and the observation is computed (and consumed, so XLA cannot drop it).
+"""
+
+from __future__ import annotations
+
+import platform
+import statistics
+import time
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from envs.pyflags import PyFlags, PyFlagsConfig
+
+ACTION_TABLE = 257  # prime, so env i at step t cycles through every action
+
+
+def _action_table(seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.stack(
+        [rng.uniform(-1, 1, ACTION_TABLE), rng.uniform(0, 1, ACTION_TABLE), rng.uniform(0, 1, ACTION_TABLE)], -1
+    ).astype(np.float32)
+
+
+def jax_rollout(env: PyFlags, batch: int, steps: int) -> Callable:
+    table = jnp.asarray(_action_table())
+
+    def run(keys):
+        state = jax.vmap(env.reset)(keys)
+        env_ids = jnp.arange(batch)
+
+        def body(carry, t):
+            state, checksum = carry
+            actions = table[(env_ids + 31 * t) % ACTION_TABLE]
+            state = jax.vmap(env.step)(state, actions)
+            return (state, checksum + state.obs.sum() + state.reward.sum()), None
+
+        (state, checksum), _ = jax.lax.scan(body, (state, jnp.zeros(())), jnp.arange(steps))
+        return checksum
+
+    return jax.jit(run)
+
+
+def bench_pyflags(batches=(1, 256, 4096, 16384), steps: int = 1000, repeats: int = 3,
+                  reference_steps: int = 3000, progress: Callable[[str], None] | None = print) -> dict:
+    """Measure both implementations; returns the figures (the `--json` object)."""
+    say = progress or (lambda _msg: None)
+    env = PyFlags(PyFlagsConfig(horizon=max(steps, reference_steps)))
+    rows = []
+    for batch in batches:
+        keys = jax.random.split(jax.random.PRNGKey(0), batch)
+        fn = jax_rollout(env, batch, steps)
+        t0 = time.perf_counter()
+        compiled = fn.lower(keys).compile()
+        compile_s = time.perf_counter() - t0
+        compiled(keys).block_until_ready()  # warm-up
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            compiled(keys).block_until_ready()
+            times.append(time.perf_counter() - t0)
+        sps = batch * steps / statistics.median(times)
+        rows.append({"batch": batch, "steps_per_s": sps, "compile_s": compile_s, "run_s": statistics.median(times)})
+        say(f"  jax batch {batch:>6}: {sps:>12,.0f} steps/s (compile {compile_s:.1f} s)")
+
+    from envs.pyflags.reference import ReferencePyFlags
+
+    ref = ReferencePyFlags(PyFlagsConfig(horizon=reference_steps))
+    ref.reset(seed=0)
+    table = _action_table()
+    t0 = time.perf_counter()
+    for t in range(reference_steps):
+        ref.step(table[(31 * t) % ACTION_TABLE])
+    ref_sps = reference_steps / (time.perf_counter() - t0)
+    say(f"  reference (pymunk, Python loop): {ref_sps:,.0f} steps/s")
+
+    best = max(rows, key=lambda r: r["steps_per_s"])
+    return {
+        "jax_steps_per_s": best["steps_per_s"],
+        "best_batch": best["batch"],
+        "reference_steps_per_s": ref_sps,
+        "ratio": best["steps_per_s"] / ref_sps,
+        "compile_s": best["compile_s"],
+        "scan_steps": steps,
+        "batches": rows,
+        "machine": f"{platform.machine()}, {jax.device_count()} x {jax.devices()[0].platform}, "
+                   f"{__import__('os').cpu_count()} cores, jax {jax.__version__}",
+    }
+
+
+def format_table(result: dict) -> str:
+    lines = [f"PyFlags env steps/s ({result['machine']}; lax.scan of {result['scan_steps']} steps)",
+             f"{'batch':>8} {'steps/s':>14} {'compile s':>10}"]
+    for r in result["batches"]:
+        lines.append(f"{r['batch']:>8} {r['steps_per_s']:>14,.0f} {r['compile_s']:>10.1f}")
+    lines.append(f"{'ref':>8} {result['reference_steps_per_s']:>14,.0f} {'-':>10}")
+    lines.append(f"ratio (best JAX batch {result['best_batch']} / reference): {result['ratio']:,.0f}x")
+    return "\n".join(lines)

@@ -1,0 +1,100 @@
+"""The `jaxphase` command line: `play` (a PyFlags match) and `bench` (speed measurements)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Sequence
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error and exit code 2 (no usage dump, never a traceback)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid integer {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid integer {text!r}") from None
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"must be in [0, 2**32), got {value}")
+    return value
+
+
+def _video_path(text: str) -> str:
+    if not text.lower().endswith((".mp4", ".gif")):
+        raise argparse.ArgumentTypeError(f"{text!r}: the file name must end in .mp4 or .gif")
+    return text
+
+
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid number {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {value}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="jaxphase", description="Task phasing in JAX.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    play = sub.add_parser("play", help="play one PyFlags match and print the score")
+    play.add_argument("--blue", choices=["rules", "random"], default="rules",
+                      help="blue's policy: the rule player (mirrored red) or uniform random actions")
+    play.add_argument("--steps", type=_positive_int, default=2000, help="episode length (default 2000)")
+    play.add_argument("--seed", type=_seed, default=0)
+    play.add_argument("--eps", type=_probability, default=0.0,
+                      help="demonstrator noise of the blue rule player (default 0: deterministic)")
+    play.add_argument("--video", type=_video_path, default=None, help="write the match to this .mp4 or .gif")
+    play.add_argument("--frame-skip", type=_positive_int, default=4, help="steps per video frame (default 4)")
+
+    bench = sub.add_parser("bench", help="speed benchmarks (ours and the alternative side by side)")
+    bench_sub = bench.add_subparsers(dest="bench", required=True, parser_class=_Parser)
+    env = bench_sub.add_parser("env", help="env steps per second: JAX simulator vs the reference env")
+    env.add_argument("domain", choices=["pyflags"])
+    env.add_argument("--batches", type=_positive_int, nargs="+", default=[1, 256, 4096, 16384])
+    env.add_argument("--steps", type=_positive_int, default=1000, help="lax.scan length (default 1000)")
+    env.add_argument("--repeats", type=_positive_int, default=3, help="timed runs per batch; the median is kept")
+    env.add_argument("--reference-steps", type=_positive_int, default=3000)
+    env.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command == "play":
+        from jaxphase.play import play
+
+        result = play(blue=args.blue, steps=args.steps, seed=args.seed, eps=args.eps, video=args.video,
+                      frame_skip=args.frame_skip)
+        print(result.summary())
+        return 0
+    if args.command == "bench" and args.bench == "env":
+        from jaxphase.bench_env import bench_pyflags, format_table
+
+        result = bench_pyflags(args.batches, args.steps, args.repeats, args.reference_steps,
+                               progress=None if args.json else print)
+        print(json.dumps(result) if args.json else format_table(result))
+        return 0
+    raise AssertionError(args)  # argparse guarantees one of the above
+
+
+if __name__ == "__main__":
+    sys.exit(main())
