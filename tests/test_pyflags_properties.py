@@ -49,7 +49,7 @@ def test_state_stays_well_formed(seed, start_pos, carried, acts):
     for leaf in jax.tree.leaves(games):
         if np.issubdtype(leaf.dtype, np.floating):
             assert np.isfinite(leaf).all()
-    assert np.isfinite(obs).all()
+    assert np.isfinite(obs).all() and np.abs(obs).max() <= 2.0  # the gymnasium Box bounds
     assert set(np.unique(rewards)) <= {-1.0, 0.0, 1.0}
 
     alive = games.alive

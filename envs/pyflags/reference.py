@@ -315,7 +315,8 @@ class ReferencePyFlags(gym.Env):
         self.game_map = load_map(self.config.map_file)
         self.arena = PymunkArena(self.game_map)
         self.frame_size = 26 + 2 * len(self.game_map.obstacle_centres)  # 34 with the map's four obstacles
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (STACK * self.frame_size,), np.float32)
+        # Every feature is bounded: relative positions by the diagonal (sqrt 2 < 2), the rest by 1.
+        self.observation_space = gym.spaces.Box(-2.0, 2.0, (STACK * self.frame_size,), np.float32)
         self.action_space = gym.spaces.Box(
             np.array([-1.0, 0.0, 0.0], np.float32), np.array([1.0, 1.0, 1.0], np.float32), dtype=np.float32
         )
