@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from envs.pyflags import PyFlags, PyFlagsConfig
-from envs.pyflags.render import render, write_video
+from envs.pyflags.render import save_rollout_video
 
 
 @dataclasses.dataclass
@@ -62,9 +62,7 @@ def play(blue: str = "rules", steps: int = 2000, seed: int = 0, eps: float = 0.0
     hit = np.asarray(games.events.hit)
     out = None
     if video is not None:
-        every = jax.tree.map(lambda x: x[::frame_skip], games)
-        frames = np.asarray(jax.jit(jax.vmap(lambda g: render(g, env.arena())))(every))
-        out = write_video(frames, video, fps=30)
+        out = save_rollout_video(games, env.arena(), video, frame_skip=frame_skip)
     return MatchResult(
         steps=steps, score=float(rewards.sum()), blue_captures=int(captured[:, 0].sum()),
         red_captures=int(captured[:, 1].sum()), blue_deaths=int(hit[:, 0].sum()), red_deaths=int(hit[:, 1].sum()),

@@ -76,6 +76,12 @@ class PyFlags(Env):
             pipeline_state=game, obs=game.frames.reshape(-1), reward=reward, metrics=metrics, info=info
         )
 
+    def render(self, state: State, size: int = 400) -> jax.Array:
+        """(size, size, 3) uint8 top view of the state (jit/vmap-able)."""
+        from envs.pyflags.render import render
+
+        return render(state.pipeline_state, self.arena(), size)
+
     # --- players ------------------------------------------------------------------------------
     def opponent_action(self, game: GameState, arena: dynamics.Arena) -> jax.Array:
         """Red's action: the rule player, with `config.opponent_noise` when it is above 0."""

@@ -82,3 +82,11 @@ def write_video(frames: np.ndarray, path: str | Path, fps: int = 30) -> Path:
     else:
         raise ValueError(f"video path {str(path)!r}: the suffix must be .mp4 or .gif")
     return path
+
+
+def save_rollout_video(games: GameState, arena: Arena, path: str | Path, frame_skip: int = 4, size: int = 400,
+                       fps: int = 30) -> Path:
+    """Render every `frame_skip`-th state of a rollout (GameState stacked over time) and write the video."""
+    every = jax.tree.map(lambda x: x[::frame_skip], games)
+    frames = jax.jit(jax.vmap(lambda g: render(g, arena, size)))(every)
+    return write_video(np.asarray(frames), path, fps=fps)
