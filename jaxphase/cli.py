@@ -65,6 +65,21 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--video", type=_video_path, default=None, help="write the match to this .mp4 or .gif")
     play.add_argument("--frame-skip", type=_positive_int, default=4, help="steps per video frame (default 4)")
 
+    train = sub.add_parser("train", help="train with a YAML preset from configs/")
+    train.add_argument("config", help="a preset, e.g. configs/pyflags/ppo.yaml")
+    train.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a config key, e.g. --set ppo.learning_rate=1e-4 (repeatable)")
+    train.add_argument("--seeds", type=_positive_int, default=None, help="independent seeds trained as one vmap")
+    train.add_argument("--out", default=None, help="run directory (default runs/<preset name>)")
+    train.add_argument("--resume", action="store_true", help="continue from the newest valid checkpoint in --out")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    ev = sub.add_parser("eval", help="play episodes with a trained policy and print the score")
+    ev.add_argument("run", help="a run directory written by `jaxphase train`")
+    ev.add_argument("--episodes", type=_positive_int, default=8)
+    ev.add_argument("--seed", type=_seed, default=0)
+    ev.add_argument("--video", type=_video_path, default=None, help="record the first episode")
+
     bench = sub.add_parser("bench", help="speed benchmarks (ours and the alternative side by side)")
     bench_sub = bench.add_subparsers(dest="bench", required=True, parser_class=_Parser)
     env = bench_sub.add_parser("env", help="env steps per second: JAX simulator vs the reference env")
@@ -86,6 +101,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                       frame_skip=args.frame_skip)
         print(result.summary())
         return 0
+    if args.command == "train":
+        return _train(args)
+    if args.command == "eval":
+        return _eval(args)
     if args.command == "bench" and args.bench == "env":
         from jaxphase.bench_env import bench_pyflags, format_table
 
@@ -94,6 +113,50 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(json.dumps(result) if args.json else format_table(result))
         return 0
     raise AssertionError(args)  # argparse guarantees one of the above
+
+
+def _fail(message: str, code: int = 2) -> int:
+    print(f"jaxphase: error: {message}", file=sys.stderr)
+    return code
+
+
+def _train(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from jaxphase.config import ConfigError, load_config
+
+    overrides = list(args.overrides)
+    if args.seeds is not None:
+        overrides.append(f"run.seeds={args.seeds}")
+    try:
+        cfg = load_config(args.config, overrides)
+    except ConfigError as err:
+        return _fail(str(err))
+    out = Path(args.out or Path("runs") / Path(args.config).with_suffix("").as_posix().replace("configs/", "").replace("/", "-"))
+    from jaxphase.driver import TrainingDiverged, run_training
+
+    try:
+        result = run_training(cfg, out, resume=args.resume, show_progress=not args.quiet)
+    except ConfigError as err:
+        return _fail(str(err))
+    except TrainingDiverged as err:
+        return _fail(str(err), code=1)
+    print(f"trained {result.env_steps:,} env steps x {cfg.run.seeds} seed(s) in {out}: "
+          f"final return {result.final_return:.3f}, game score {result.final_score:.3f}, "
+          f"success {result.final_success:.3f}")
+    print(f"learning curve: {result.plot}")
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from jaxphase.evaluate import EvalError, evaluate
+
+    try:
+        result = evaluate(args.run, episodes=args.episodes, seed=args.seed, video=args.video)
+    except EvalError as err:
+        return _fail(str(err))
+    print(f"{args.run}: {result}")
+    return 0
 
 
 if __name__ == "__main__":

@@ -28,3 +28,6 @@ def __getattr__(name: str) -> Any:
     if name in _LAZY:
         return getattr(import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'envs.pyflags' has no attribute {name!r}")
+
+_LAZY["PyFlagsReach"] = "envs.pyflags.reach"
+__all__.append("PyFlagsReach")

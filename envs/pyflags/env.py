@@ -69,7 +69,9 @@ class PyFlags(Env):
         game, reward = dynamics.step_game(game, actions, draws, arena, self.config)
         game = game.replace(frames=observation.push_frame(game.frames, observation.frame(game, arena, self.config)))
         f = reward.dtype
-        metrics = {"blue_captures": game.events.captured[0].astype(f), "red_captures": game.events.captured[1].astype(f)}
+        # Keep metric keys that wrappers added (Brax's trainers put their own there).
+        metrics = {**state.metrics, "blue_captures": game.events.captured[0].astype(f),
+                   "red_captures": game.events.captured[1].astype(f)}
         truncation = (game.t >= self.config.horizon).astype(f)
         info = {**state.info, "truncation": truncation}
         return state.replace(

@@ -1,0 +1,276 @@
+"""Typed, frozen training configuration, loaded from YAML presets in `configs/` with `--set` overrides.
+
+Every key is checked: unknown keys, wrong types and out-of-range values raise `ConfigError` with a message
+naming the key and what is allowed. The CLI turns that into one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from pathlib import Path
+from typing import Any, Callable, Mapping, Sequence
+
+import yaml
+
+ENV_NAMES = ("pyflags", "pyflags-reach")
+ACTIVATIONS = ("tanh", "relu")
+METHODS = ("ppo",)
+
+
+class ConfigError(ValueError):
+    """A configuration problem, with the offending key in the message."""
+
+
+Rule = tuple[Callable[[Any], bool], str]
+
+
+def _positive(x: Any) -> bool:
+    return x > 0
+
+
+def _rules(**rules: Rule) -> dict[str, Rule]:
+    return rules
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvConfig:
+    """Which environment and its settings (PyFlags fields as in `envs.pyflags.PyFlagsConfig`)."""
+
+    name: str = "pyflags"
+    horizon: int = 20480
+    reload_steps: int = 100
+    respawn_min: int = 100
+    respawn_max: int = 200
+    opponent_noise: float = 0.0
+    map_file: str = "default"
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        name=(lambda v: v in ENV_NAMES, f"one of {', '.join(ENV_NAMES)}"),
+        horizon=(_positive, "an integer >= 1"),
+        reload_steps=(lambda v: v >= 0, "an integer >= 0"),
+        respawn_min=(_positive, "an integer >= 1"),
+        respawn_max=(_positive, "an integer >= respawn_min"),
+        opponent_noise=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class NetworkConfig:
+    """MLP widths and activation; `shared` puts actor and critic on one trunk (the appendix's setting)."""
+
+    hidden: tuple[int, ...] = (512, 512)
+    activation: str = "tanh"
+    shared: bool = True
+    init_log_std: float = -0.5
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
+        activation=(lambda v: v in ACTIVATIONS, f"one of {', '.join(ACTIVATIONS)}"),
+        init_log_std=(lambda v: -5.0 <= v <= 2.0, "a number in [-5, 2]"),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class PPOConfig:
+    """PPO: one iteration collects num_envs x unroll_length transitions, then update_epochs passes."""
+
+    total_steps: int = 1_000_000
+    num_envs: int = 64
+    unroll_length: int = 320
+    num_minibatches: int = 4
+    update_epochs: int = 4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    learning_rate: float = 3e-4
+    clip_eps: float = 0.2
+    ent_coef: float = 0.005
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    normalize_advantage: bool = True
+    normalize_observations: bool = True
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        total_steps=(_positive, "an integer >= 1"),
+        num_envs=(_positive, "an integer >= 1"),
+        unroll_length=(_positive, "an integer >= 1"),
+        num_minibatches=(_positive, "an integer >= 1 dividing num_envs x unroll_length"),
+        update_epochs=(_positive, "an integer >= 1"),
+        gamma=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+        gae_lambda=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+        learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
+        clip_eps=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
+        ent_coef=(lambda v: v >= 0.0, "a number >= 0"),
+        vf_coef=(lambda v: v >= 0.0, "a number >= 0"),
+        max_grad_norm=(_positive, "a number > 0"),
+    )
+
+    @property
+    def batch_size(self) -> int:
+        return self.num_envs * self.unroll_length
+
+
+@dataclasses.dataclass(frozen=True)
+class RunConfig:
+    """Seeds, logging and checkpoint cadence."""
+
+    seed: int = 0
+    seeds: int = 1
+    chunk_iterations: int = 5
+    checkpoint_every: int = 1
+    keep_checkpoints: int = 3
+    eval_episodes: int = 8
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        seed=(lambda v: 0 <= v < 2**31, "an integer in [0, 2**31)"),
+        seeds=(_positive, "an integer >= 1"),
+        chunk_iterations=(_positive, "an integer >= 1"),
+        checkpoint_every=(_positive, "an integer >= 1 (chunks)"),
+        keep_checkpoints=(_positive, "an integer >= 1"),
+        eval_episodes=(_positive, "an integer >= 1"),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """A whole training run."""
+
+    method: str = "ppo"
+    env: EnvConfig = EnvConfig()
+    network: NetworkConfig = NetworkConfig()
+    ppo: PPOConfig = PPOConfig()
+    run: RunConfig = RunConfig()
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(method=(lambda v: v in METHODS, f"one of {', '.join(METHODS)}"))
+
+    @property
+    def iterations(self) -> int:
+        return max(1, self.ppo.total_steps // self.ppo.batch_size)
+
+
+def _coerce(key: str, value: Any, hint: Any) -> Any:
+    """Check `value` against the field's type hint; ints are accepted for floats, lists for tuples."""
+    origin = typing.get_origin(hint)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+            raise ConfigError(f"{key}: expected a list of integers, got {value!r}")
+        return tuple(value)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: expected a number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected a string, got {value!r}")
+        return value
+    raise AssertionError(hint)
+
+
+def _build(cls: type, raw: Any, prefix: str) -> Any:
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"{prefix or 'config'}: expected a mapping of keys, got {raw!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(raw) - set(fields))
+    if unknown:
+        where = f"{prefix}." if prefix else ""
+        raise ConfigError(f"unknown key {where}{unknown[0]}; allowed keys: {', '.join(fields)}")
+    values = {}
+    for name, value in raw.items():
+        key = f"{prefix}.{name}" if prefix else name
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            values[name] = _build(hint, value, key)
+            continue
+        value = _coerce(key, value, hint)
+        rule = cls.RULES.get(name)
+        if rule is not None and not rule[0](value):
+            raise ConfigError(f"{key}={value!r} is out of range: allowed {rule[1]}")
+        values[name] = value
+    return cls(**values)
+
+
+def _check_cross(cfg: TrainConfig) -> TrainConfig:
+    if cfg.env.respawn_max < cfg.env.respawn_min:
+        raise ConfigError(f"env.respawn_max={cfg.env.respawn_max} is out of range: allowed an integer >= "
+                          f"env.respawn_min ({cfg.env.respawn_min})")
+    if cfg.ppo.batch_size % cfg.ppo.num_minibatches:
+        raise ConfigError(f"ppo.num_minibatches={cfg.ppo.num_minibatches} must divide num_envs x unroll_length "
+                          f"= {cfg.ppo.batch_size}")
+    if cfg.env.map_file != "default" and not Path(cfg.env.map_file).is_file():
+        raise ConfigError(f"env.map_file={cfg.env.map_file!r}: no such file (or use 'default')")
+    return cfg
+
+
+def _set_path(tree: dict, dotted: str, value: Any) -> None:
+    parts = dotted.split(".")
+    node = tree
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ConfigError(f"--set {dotted}: {part} is not a section")
+    node[parts[-1]] = value
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """'ppo.learning_rate=1e-4' -> ('ppo.learning_rate', 0.0001); the value is read as YAML."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: expected key=value, e.g. ppo.learning_rate=1e-4")
+    key, raw = text.split("=", 1)
+    if not key:
+        raise ConfigError(f"--set {text!r}: empty key")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        value = raw
+    if isinstance(value, str):
+        try:  # YAML reads 1e-4 as a string; numbers are what people mean
+            value = float(value) if any(c in value for c in ".eE") else int(value)
+        except ValueError:
+            pass
+    return key, value
+
+
+def config_from_dict(raw: Mapping[str, Any], overrides: Sequence[str] = ()) -> TrainConfig:
+    tree = _to_plain(raw)
+    for text in overrides:
+        key, value = parse_override(text)
+        _set_path(tree, key, value)
+    return _check_cross(_build(TrainConfig, tree, ""))
+
+
+def load_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
+    """Read a YAML preset and apply `key=value` overrides."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} not found (presets live in configs/, e.g. configs/pyflags/ppo.yaml)")
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as err:
+        raise ConfigError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+    try:
+        return config_from_dict(raw, overrides)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
+
+
+def config_to_dict(cfg: Any) -> dict[str, Any]:
+    out = {}
+    for f in dataclasses.fields(cfg):
+        v = getattr(cfg, f.name)
+        out[f.name] = config_to_dict(v) if dataclasses.is_dataclass(v) else (list(v) if isinstance(v, tuple) else v)
+    return out
+
+
+def _to_plain(raw: Any) -> Any:
+    if isinstance(raw, Mapping):
+        return {k: _to_plain(v) for k, v in raw.items()}
+    return raw

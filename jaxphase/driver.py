@@ -1,0 +1,150 @@
+"""The outer training loop: jitted chunks of iterations (vmapped over seeds), with logs, progress,
+checkpoints, a NaN guard and a learning-curve plot between chunks."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+import yaml
+
+from jaxphase.checkpoint import Checkpoints
+from jaxphase.config import ConfigError, TrainConfig, config_from_dict, config_to_dict
+from jaxphase.logs import RunLog, read_metrics
+from jaxphase.plots import learning_curve
+from jaxphase.ppo.train import make_train
+
+
+class TrainingDiverged(RuntimeError):
+    """The loss became NaN or infinite; the last good checkpoint is kept."""
+
+
+@dataclasses.dataclass
+class RunResult:
+    out: Path
+    iterations: int
+    env_steps: int
+    final_return: float
+    final_score: float
+    final_success: float
+    plot: Path
+    sps: float
+
+
+def _summary_key(cfg: TrainConfig) -> str:
+    return "episode_success" if cfg.env.name == "pyflags-reach" else "episode_score"
+
+
+def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_progress: bool = True) -> RunResult:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    stored = out / "config.yaml"
+    if resume and stored.exists():
+        previous = config_from_dict(yaml.safe_load(stored.read_text()))
+        if previous != cfg:
+            raise ConfigError(f"--resume: the config differs from the one in {stored}; resume with the same config")
+    stored.write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
+
+    trainer = make_train(cfg)
+    keys = jax.random.split(jax.random.PRNGKey(cfg.run.seed), cfg.run.seeds)
+    state = jax.jit(trainer.init_seeds)(keys)
+    chunk = jax.jit(jax.vmap(trainer.chunk))
+    ckpts = Checkpoints(out / "checkpoints", keep=cfg.run.keep_checkpoints)
+    log = RunLog(out, resume)
+    say = (lambda msg: print(msg, file=sys.stderr)) if show_progress else (lambda msg: None)
+
+    done_chunks = 0
+    if resume:
+        restored = ckpts.restore_latest(state, warn=say)
+        if restored is not None:
+            done_chunks, state = restored
+            print(f"resumed from checkpoint {done_chunks} ({done_chunks * cfg.run.chunk_iterations} iterations)",
+                  file=sys.stderr)
+        log.truncate_after(done_chunks * cfg.run.chunk_iterations)
+
+    per_chunk = cfg.run.chunk_iterations
+    n_chunks = -(-cfg.iterations // per_chunk)
+    batch = cfg.ppo.batch_size
+    total = n_chunks * per_chunk * batch
+    bar = _progress(total, done_chunks * per_chunk * batch, show_progress)
+    key = _summary_key(cfg)
+    start = time.perf_counter()
+    sps = math.nan
+    try:
+        for c in range(done_chunks, n_chunks):
+            t0 = time.perf_counter()
+            state, metrics = chunk(state)
+            metrics = jax.device_get(metrics)
+            dt = time.perf_counter() - t0
+            if not np.all(np.isfinite(metrics["loss"])):
+                last = ckpts.steps()
+                where = f"checkpoint {last[-1]} in {ckpts.directory}" if last else "no checkpoint yet"
+                raise TrainingDiverged(
+                    f"training diverged: the loss is not finite in chunk {c + 1} (iterations "
+                    f"{c * per_chunk + 1}..{(c + 1) * per_chunk}); kept the last good {where}"
+                )
+            log.write(c * per_chunk, batch, metrics, time.perf_counter() - start)
+            sps = per_chunk * batch * cfg.run.seeds / dt
+            bar.update(per_chunk * batch, sps, _nanmean(metrics[key][:, -1]), _nanmean(metrics["episode_return"][:, -1]))
+            if (c + 1) % cfg.run.checkpoint_every == 0 or c + 1 == n_chunks:
+                ckpts.save(c + 1, state)
+    finally:
+        bar.close()
+        log.close()
+        ckpts.close()
+
+    metrics = read_metrics(out / "metrics.csv")
+    title = f"{cfg.env.name} / {cfg.method}: {_label(key)}"
+    plot = learning_curve(metrics, out / "learning_curve.png", key, title)
+    result = RunResult(out, int(metrics["iteration"].max()), int(metrics["env_steps"].max()),
+                       latest_finished(metrics, "episode_return"), latest_finished(metrics, "episode_score"),
+                       latest_finished(metrics, "episode_success"), plot, sps)
+    (out / "summary.json").write_text(json.dumps({k: str(v) if isinstance(v, Path) else v
+                                                  for k, v in dataclasses.asdict(result).items()}, indent=1))
+    return result
+
+
+def latest_finished(metrics: dict, key: str) -> float:
+    """Mean over seeds of each seed's last iteration in which episodes finished (NaN if none did)."""
+    values = []
+    for seed in np.unique(metrics["seed"]):
+        rows = (metrics["seed"] == seed) & (metrics["episodes"] > 0)
+        if rows.any():
+            values.append(metrics[key][rows][np.argmax(metrics["iteration"][rows])])
+    return _nanmean(values)
+
+
+def _label(key: str) -> str:
+    return {"episode_success": "success rate", "episode_score": "game score"}.get(key, key)
+
+
+def _nanmean(x) -> float:
+    x = np.asarray(x, dtype=float)
+    return float(np.nanmean(x)) if np.any(~np.isnan(x)) else math.nan
+
+
+class _progress:
+    """A tqdm bar over env steps showing SPS and the latest episode figures (ETA comes from tqdm)."""
+
+    def __init__(self, total: int, initial: int, enabled: bool):
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=initial, unit="step", unit_scale=True, file=sys.stderr,
+                            dynamic_ncols=True, desc="train")
+
+    def update(self, steps: int, sps: float, headline: float, ret: float) -> None:
+        if self.bar is not None:
+            self.bar.set_postfix_str(f"SPS {sps:,.0f} | score/success {headline:.3f} | return {ret:.2f}")
+            self.bar.update(steps)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

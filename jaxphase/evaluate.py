@@ -1,0 +1,91 @@
+"""`jaxphase eval RUN`: restore the newest checkpoint of a run and play episodes with its policy."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import yaml
+
+from jaxphase import distributions
+from jaxphase.checkpoint import Checkpoints
+from jaxphase.config import ConfigError, config_from_dict
+from jaxphase.ppo.train import make_train
+
+
+class EvalError(ValueError):
+    pass
+
+
+@dataclasses.dataclass
+class EvalResult:
+    episodes: int
+    mean_return: float
+    std_return: float
+    mean_score: float
+    success: float
+    checkpoint: int | None = None
+    video: Path | None = None
+
+    def __str__(self) -> str:
+        where = f"checkpoint {self.checkpoint}, " if self.checkpoint is not None else ""
+        text = (f"{where}{self.episodes} episodes (deterministic policy, seed 0 of the run): return "
+                f"{self.mean_return:.3f} +- {self.std_return:.3f}, game score {self.mean_score:+.3f}, "
+                f"success {self.success:.3f}")
+        return text + (f"\nvideo: {self.video}" if self.video is not None else "")
+
+
+def evaluate_policy(trainer, model, episodes: int = 8, seed: int = 0, video: str | None = None) -> EvalResult:
+    """Play `episodes` full episodes with the deterministic policy `model` = (params, obs_stats)."""
+    env, spec, horizon = trainer.env, trainer.action_spec, trainer.config.env.horizon
+
+    def episode(key):
+        s = env.reset(key)
+
+        def body(carry, _):
+            s, done = carry
+            means, log_std, logits, _ = trainer.apply(model, s.obs)
+            nxt = env.step(s, distributions.to_env(distributions.mode(means, log_std, logits), spec))
+            alive = 1.0 - done
+            out = (nxt.reward * alive, (nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]) * alive,
+                   nxt.metrics.get("success", jnp.zeros(())) * alive, nxt.pipeline_state)
+            return (nxt, jnp.maximum(done, nxt.done)), out
+
+        _, (r, score, success, games) = jax.lax.scan(body, (s, jnp.zeros(())), None, length=horizon)
+        return r.sum(), score.sum(), success.max(), games
+
+    keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
+    returns, scores, successes, games = jax.jit(jax.vmap(episode))(keys)
+    out = None
+    if video is not None:
+        from envs.pyflags.render import save_rollout_video
+
+        out = save_rollout_video(jax.tree.map(lambda x: x[0], games), env.arena(), video)
+    return EvalResult(episodes, float(np.mean(returns)), float(np.std(returns)), float(np.mean(scores)),
+                      float(np.mean(successes)), video=out)
+
+
+def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | None = None) -> EvalResult:
+    """Restore the newest checkpoint of a run directory and evaluate seed 0's policy."""
+    run = Path(run)
+    cfg_path = run / "config.yaml"
+    if not cfg_path.is_file():
+        raise EvalError(f"{run}: not a run directory (no config.yaml); give the --out of `jaxphase train`")
+    try:
+        cfg = config_from_dict(yaml.safe_load(cfg_path.read_text()))
+    except ConfigError as err:
+        raise EvalError(f"{cfg_path}: {err}") from None
+    trainer = make_train(cfg)
+    like = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
+    restored = Checkpoints(run / "checkpoints").restore_latest(like)
+    if restored is None:
+        raise EvalError(f"{run}: no checkpoint to evaluate")
+    step, state = restored
+    model = jax.tree.map(lambda x: x[0], (state.params, state.obs_stats))  # seed 0
+    result = evaluate_policy(trainer, model, episodes, seed, video)
+    result.checkpoint = step
+    return result

@@ -1,0 +1,61 @@
+"""Training logs: a CSV file (one row per iteration and seed) and TensorBoard scalars (mean over seeds)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", "episode_success", "episodes",
+           "loss", "pg_loss", "v_loss", "entropy", "approx_kl", "grad_norm", "wall_s")
+
+
+class RunLog:
+    def __init__(self, out: Path, resume: bool):
+        self.path = out / "metrics.csv"
+        fresh = not (resume and self.path.exists())
+        self._file = self.path.open("w" if fresh else "a", newline="")
+        self._csv = csv.DictWriter(self._file, fieldnames=COLUMNS)
+        if fresh:
+            self._csv.writeheader()
+        from tensorboardX import SummaryWriter
+
+        self._tb = SummaryWriter(str(out / "tb"))
+
+    def truncate_after(self, iteration: int) -> None:
+        """Drop rows past `iteration` (written after the checkpoint we resume from)."""
+        self._file.close()
+        rows = [r for r in csv.DictReader(self.path.open()) if int(r["iteration"]) <= iteration]
+        with self.path.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=COLUMNS)
+            w.writeheader()
+            w.writerows(rows)
+        self._file = self.path.open("a", newline="")
+        self._csv = csv.DictWriter(self._file, fieldnames=COLUMNS)
+
+    def write(self, first_iteration: int, batch: int, metrics: dict, wall_s: float) -> None:
+        """metrics: arrays of shape (seeds, iterations)."""
+        seeds, iters = np.shape(metrics["loss"])
+        for j in range(iters):
+            it = first_iteration + j + 1
+            for s in range(seeds):
+                row = {k: float(metrics[k][s, j]) for k in COLUMNS if k in metrics}
+                self._csv.writerow({"iteration": it, "env_steps": it * batch, "seed": s, "wall_s": round(wall_s, 3),
+                                    **row})
+            for k in ("episode_return", "episode_score", "episode_success", "loss", "entropy", "approx_kl"):
+                v = np.nanmean(metrics[k][:, j]) if not np.all(np.isnan(metrics[k][:, j])) else math.nan
+                if not math.isnan(v):
+                    self._tb.add_scalar(k, v, it * batch)
+        self._file.flush()
+        self._tb.flush()
+
+    def close(self) -> None:
+        self._file.close()
+        self._tb.close()
+
+
+def read_metrics(path: Path) -> dict[str, np.ndarray]:
+    rows = list(csv.DictReader(Path(path).open()))
+    return {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in COLUMNS if rows}

@@ -1,0 +1,68 @@
+"""Collect a (T, N) rollout with `lax.scan` over a vmapped Brax-API env, resetting finished envs."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+
+from jaxphase import distributions
+from jaxphase.distributions import ActionSpec
+from jaxphase.train_state import EpisodeStats
+
+
+def select_reset(done: jax.Array, reset_state, state):
+    """Per env: the fresh state where done, else the continuing one."""
+
+    def pick(a, b):
+        mask = done.reshape(done.shape + (1,) * (a.ndim - done.ndim)) > 0.5
+        return jnp.where(mask, a, b)
+
+    return jax.tree.map(pick, reset_state, state)
+
+
+def make_rollout(env, apply_fn: Callable, spec: ActionSpec, num_envs: int, unroll_length: int, gamma: float):
+    """Returns rollout(params, env_state, episodes, key) -> (env_state, episodes, transitions, finished).
+
+    `env` is the raw env wrapped in Brax's EpisodeWrapper (time limit) but not auto-reset: this rollout
+    resets finished envs itself so it can read the final observation and bootstrap time-outs
+    (reward + gamma * V(final obs)).
+    """
+    v_step = jax.vmap(env.step)
+    v_reset = jax.vmap(env.reset)
+
+    def step(carry, key):
+        params, env_state, episodes = carry  # params: whatever apply_fn takes as its first argument
+        k_act, k_reset = jax.random.split(key)
+        obs = env_state.obs
+        means, log_std, logits, value = apply_fn(params, obs)
+        action = distributions.sample(k_act, means, log_std, logits)
+        log_prob = distributions.log_prob(action, means, log_std, logits)
+        nxt = v_step(env_state, distributions.to_env(action, spec))
+        done = nxt.done
+        truncation = nxt.info["truncation"]
+        final_value = apply_fn(params, nxt.obs)[3]
+        reward = nxt.reward + gamma * truncation * final_value
+
+        metrics = nxt.metrics
+        ret = episodes.ret + nxt.reward
+        score = episodes.score + metrics["blue_captures"] - metrics["red_captures"]
+        success = jnp.maximum(episodes.success, metrics.get("success", jnp.zeros_like(done)))
+        finished = {"done": done, "return": ret, "score": score, "success": success}
+        keep = 1.0 - done
+        episodes = EpisodeStats(ret * keep, score * keep, success * keep)
+
+        fresh = v_reset(jax.random.split(k_reset, num_envs))
+        env_state = select_reset(done, fresh, nxt)
+        transition = {"obs": obs, "action": action, "log_prob": log_prob, "value": value, "reward": reward,
+                      "done": done}
+        return (params, env_state, episodes), (transition, finished)
+
+    def rollout(params, env_state, episodes, key):
+        (_, env_state, episodes), (transitions, finished) = jax.lax.scan(
+            step, (params, env_state, episodes), jax.random.split(key, unroll_length)
+        )
+        return env_state, episodes, transitions, finished
+
+    return rollout

@@ -1,0 +1,137 @@
+"""PPO training in the PureJaxRL manner: `make_train(config)` gives pure, jittable init / iteration / chunk.
+
+One iteration = one rollout of num_envs x unroll_length transitions, GAE, then update_epochs passes of
+num_minibatches minibatches (all `lax.scan`). `chunk` runs `run.chunk_iterations` iterations; the driver
+calls it (vmapped over seeds) between logging and checkpointing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+import optax
+
+from envs.pyflags.env import brax_training
+
+from jaxphase.config import TrainConfig
+from jaxphase.envs_registry import make_env
+from jaxphase.networks import ActorCritic
+from jaxphase.normalization import RunningStats
+from jaxphase.ppo.losses import gae, ppo_loss
+from jaxphase.ppo.rollout import make_rollout
+from jaxphase.train_state import EpisodeStats, TrainState
+
+METRIC_KEYS = ("episode_return", "episode_score", "episode_success", "episodes", "loss", "pg_loss", "v_loss",
+               "entropy", "approx_kl", "grad_norm")
+
+
+@dataclasses.dataclass(frozen=True)
+class Trainer:
+    """The pure functions of one configuration (all jittable, all vmappable over seeds)."""
+
+    config: TrainConfig
+    init: Callable[[jax.Array], TrainState]
+    init_seeds: Callable[[jax.Array], TrainState]
+    iteration: Callable[[TrainState], tuple[TrainState, dict]]
+    chunk: Callable[[TrainState], tuple[TrainState, dict]]
+    train: Callable[[jax.Array], tuple[TrainState, dict]]
+    apply: Callable
+    network: ActorCritic
+    env: Any
+    action_spec: Any
+
+
+def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
+    # Injectable hyperparameters: phasing schedules change the learning rate inside jit.
+    adam = optax.inject_hyperparams(optax.adam)(learning_rate=cfg.ppo.learning_rate, eps=1e-5)
+    return optax.chain(optax.clip_by_global_norm(cfg.ppo.max_grad_norm), adam)
+
+
+def make_train(cfg: TrainConfig) -> Trainer:
+    p = cfg.ppo
+    raw_env, spec = make_env(cfg.env)
+    env = brax_training.EpisodeWrapper(raw_env, episode_length=cfg.env.horizon, action_repeat=1)
+    network = ActorCritic(cfg.network, spec.n_continuous, spec.n_binary)
+    optimizer = make_optimizer(cfg)
+
+    def apply(model, obs):
+        """The network on normalised observations; model = (params, obs_stats)."""
+        params, stats = model
+        return network.apply(params, stats.normalize(obs) if p.normalize_observations else obs)
+
+    rollout = make_rollout(env, apply, spec, p.num_envs, p.unroll_length, p.gamma)
+    batch = p.batch_size
+    minibatch = batch // p.num_minibatches
+
+    def init(key: jax.Array) -> TrainState:
+        k_net, k_env, k_run = jax.random.split(key, 3)
+        params = network.init(k_net, jnp.zeros((raw_env.observation_size,)))
+        env_state = jax.vmap(env.reset)(jax.random.split(k_env, p.num_envs))
+        zeros = jnp.zeros((p.num_envs,))
+        return TrainState(params=params, opt_state=optimizer.init(params), env_state=env_state,
+                          episodes=EpisodeStats(zeros, zeros, zeros), rng=k_run,
+                          iteration=jnp.zeros((), jnp.int32), env_steps=jnp.zeros((), jnp.int32),
+                          obs_stats=RunningStats.create(raw_env.observation_size))
+
+    def update_minibatch(carry, mb):
+        params, opt_state, stats = carry
+        grad_fn = jax.value_and_grad(ppo_loss, has_aux=True)
+        net = lambda prm, obs: apply((prm, stats), obs)
+        (_, metrics), grads = grad_fn(params, net, mb, p.clip_eps, p.vf_coef, p.ent_coef, p.normalize_advantage)
+        updates, opt_state = optimizer.update(grads, opt_state, params)
+        params = optax.apply_updates(params, updates)
+        return (params, opt_state, stats), {**metrics, "grad_norm": optax.global_norm(grads)}
+
+    def update_epoch(carry, key):
+        params, opt_state, stats, data = carry
+        perm = jax.random.permutation(key, batch)
+        shuffled = jax.tree.map(lambda x: x[perm].reshape((p.num_minibatches, minibatch) + x.shape[1:]), data)
+        (params, opt_state, stats), metrics = jax.lax.scan(update_minibatch, (params, opt_state, stats), shuffled)
+        return (params, opt_state, stats, data), metrics
+
+    def iteration(state: TrainState) -> tuple[TrainState, dict]:
+        rng, k_roll, k_upd = jax.random.split(state.rng, 3)
+        model = (state.params, state.obs_stats)
+        env_state, episodes, tr, finished = rollout(model, state.env_state, state.episodes, k_roll)
+        last_value = apply(model, env_state.obs)[3]
+        # As in Brax: statistics updated with this rollout before the SGD passes.
+        stats = state.obs_stats.update(tr["obs"]) if p.normalize_observations else state.obs_stats
+        adv, target = gae(tr["reward"], tr["value"], tr["done"], last_value, p.gamma, p.gae_lambda)
+        data = {"obs": tr["obs"], "action": tr["action"], "log_prob": tr["log_prob"], "advantage": adv,
+                "target": target}
+        data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
+        (params, opt_state, _, _), losses = jax.lax.scan(
+            update_epoch, (state.params, state.opt_state, stats, data), jax.random.split(k_upd, p.update_epochs)
+        )
+        done = finished["done"]
+        n = done.sum()
+        mean_done = lambda x: jnp.where(n > 0, (x * done).sum() / jnp.maximum(n, 1.0), jnp.nan)
+        metrics = {
+            "episode_return": mean_done(finished["return"]),
+            "episode_score": mean_done(finished["score"]),
+            "episode_success": mean_done(finished["success"]),
+            "episodes": n,
+            **{k: v.mean() for k, v in losses.items()},
+        }
+        new_state = state.replace(params=params, opt_state=opt_state, env_state=env_state, episodes=episodes,
+                                  rng=rng, iteration=state.iteration + 1, env_steps=state.env_steps + batch,
+                                  obs_stats=stats)
+        return new_state, metrics
+
+    def init_seeds(keys: jax.Array) -> TrainState:
+        # lax.map, not vmap: jit(vmap(init)) hangs on XLA:CPU with jax 0.10.2 (seen here, 2 cores; the
+        # same program runs under lax.map). Initialisation runs once, so the sequential map costs nothing.
+        return jax.lax.map(init, keys)
+
+    def chunk(state: TrainState) -> tuple[TrainState, dict]:
+        return jax.lax.scan(lambda s, _: iteration(s), state, None, length=cfg.run.chunk_iterations)
+
+    def train(key: jax.Array) -> tuple[TrainState, dict]:
+        state = init(key)
+        n_chunks = -(-cfg.iterations // cfg.run.chunk_iterations)
+        return jax.lax.scan(lambda s, _: iteration(s), state, None, length=n_chunks * cfg.run.chunk_iterations)
+
+    return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec)
