@@ -1,5 +1,5 @@
 # Two commands a new user needs (see README):
-#   make run   - the main job (today: a rule-player PyFlags match with its score and a video)
+#   make run   - the main job: a short PPO training on PyFlags (CPU preset), its learning curve and a video
 #   make test  - the whole test suite
 # Both create .venv and install the project into it on first use.
 
@@ -8,7 +8,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test bench clean
+.PHONY: run play test bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -16,7 +16,14 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[dev]'
 	touch $(STAMP)
 
+RUN := runs/pyflags-ppo-cpu
+
 run: $(STAMP)
+	rm -rf $(RUN)
+	$(BIN)/jaxphase train configs/pyflags/ppo_cpu.yaml --out $(RUN)
+	$(BIN)/jaxphase eval $(RUN) --episodes 4 --video $(RUN)/eval.mp4
+
+play: $(STAMP)
 	$(BIN)/jaxphase play --steps 2000 --seed 0 --video runs/play.mp4
 
 test: $(STAMP)

@@ -89,6 +89,12 @@ def build_parser() -> argparse.ArgumentParser:
     env.add_argument("--repeats", type=_positive_int, default=3, help="timed runs per batch; the median is kept")
     env.add_argument("--reference-steps", type=_positive_int, default=3000)
     env.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    ppo = bench_sub.add_parser("ppo", help="PPO steps/s and return: ours vs Brax's PPO vs SB3 (if installed)")
+    ppo.add_argument("--steps", type=_positive_int, default=204_800, help="training budget per trainer")
+    ppo.add_argument("--sb3-steps", type=_positive_int, default=None, help="SB3's budget (default: --steps)")
+    ppo.add_argument("--horizon", type=_positive_int, default=512)
+    ppo.add_argument("--hidden", type=_positive_int, nargs="+", default=[64, 64])
+    ppo.add_argument("--json", action="store_true")
     return parser
 
 
@@ -111,6 +117,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = bench_pyflags(args.batches, args.steps, args.repeats, args.reference_steps,
                                progress=None if args.json else print)
         print(json.dumps(result) if args.json else format_table(result))
+        return 0
+    if args.command == "bench" and args.bench == "ppo":
+        from jaxphase.bench_ppo import bench_ppo, format_table as ppo_table
+
+        result = bench_ppo(steps=args.steps, sb3_steps=args.sb3_steps, horizon=args.horizon, hidden=tuple(args.hidden),
+                           progress=None if args.json else print)
+        print(json.dumps(result) if args.json else ppo_table(result))
         return 0
     raise AssertionError(args)  # argparse guarantees one of the above
 

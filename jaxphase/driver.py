@@ -45,6 +45,9 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     stored = out / "config.yaml"
+    if not resume and (out / "checkpoints").is_dir() and any((out / "checkpoints").iterdir()):
+        raise ConfigError(f"--out {out} already holds a run with checkpoints: add --resume to continue it, "
+                          f"or choose another --out")
     if resume and stored.exists():
         previous = config_from_dict(yaml.safe_load(stored.read_text()))
         if previous != cfg:
@@ -134,6 +137,7 @@ class _progress:
 
     def __init__(self, total: int, initial: int, enabled: bool):
         self.bar = None
+        self.last = (math.nan, math.nan)
         if enabled:
             from tqdm import tqdm
 
@@ -141,8 +145,10 @@ class _progress:
                             dynamic_ncols=True, desc="train")
 
     def update(self, steps: int, sps: float, headline: float, ret: float) -> None:
+        # Episodes end only every few chunks on long horizons: show the latest finished ones.
+        self.last = (headline if not math.isnan(headline) else self.last[0], ret if not math.isnan(ret) else self.last[1])
         if self.bar is not None:
-            self.bar.set_postfix_str(f"SPS {sps:,.0f} | score/success {headline:.3f} | return {ret:.2f}")
+            self.bar.set_postfix_str(f"SPS {sps:,.0f} | score/success {self.last[0]:.3f} | return {self.last[1]:.2f}")
             self.bar.update(steps)
 
     def close(self) -> None:

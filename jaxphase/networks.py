@@ -32,24 +32,41 @@ class MLP(nn.Module):
 
 
 class ActorCritic(nn.Module):
-    """(obs) -> (means (n_cont,), log_std (n_cont,), logits (n_bin,), value ())."""
+    """(obs) -> (means (n_cont,), log_std (n_cont,), logits (n_bin,), value ()).
+
+    `policy` and `value` compute one side alone, so a rollout can run the actor per step and the critic
+    once over the whole rollout in one large batch (as Brax's PPO does).
+    """
 
     config: NetworkConfig
     n_continuous: int
     n_binary: int
 
-    @nn.compact
-    def __call__(self, obs: jax.Array):
+    def setup(self) -> None:
         cfg = self.config
         if cfg.shared:
-            actor = critic = MLP(cfg.hidden, cfg.activation, name="trunk")(obs)
+            self.trunk = MLP(cfg.hidden, cfg.activation)
         else:
-            actor = MLP(cfg.hidden, cfg.activation, name="actor")(obs)
-            critic = MLP(cfg.hidden, cfg.activation, name="critic")(obs)
-        head = nn.Dense(self.n_continuous + self.n_binary, kernel_init=nn.initializers.orthogonal(0.01),
-                        bias_init=nn.initializers.zeros, name="policy")(actor)
-        value = nn.Dense(1, kernel_init=nn.initializers.orthogonal(1.0), bias_init=nn.initializers.zeros,
-                         name="value")(critic)[..., 0]
-        log_std = self.param("log_std", nn.initializers.constant(cfg.init_log_std), (self.n_continuous,))
+            self.actor = MLP(cfg.hidden, cfg.activation)
+            self.critic = MLP(cfg.hidden, cfg.activation)
+        self.policy_head = nn.Dense(self.n_continuous + self.n_binary, kernel_init=nn.initializers.orthogonal(0.01),
+                                    bias_init=nn.initializers.zeros)
+        self.value_head = nn.Dense(1, kernel_init=nn.initializers.orthogonal(1.0), bias_init=nn.initializers.zeros)
+        self.log_std = self.param("log_std", nn.initializers.constant(cfg.init_log_std), (self.n_continuous,))
+
+    def _heads_policy(self, features: jax.Array):
+        head = self.policy_head(features)
         means, logits = head[..., : self.n_continuous], head[..., self.n_continuous:]
-        return means, jnp.broadcast_to(log_std, means.shape), logits, value
+        return means, jnp.broadcast_to(self.log_std, means.shape), logits
+
+    def policy(self, obs: jax.Array):
+        return self._heads_policy(self.trunk(obs) if self.config.shared else self.actor(obs))
+
+    def value(self, obs: jax.Array) -> jax.Array:
+        return self.value_head(self.trunk(obs) if self.config.shared else self.critic(obs))[..., 0]
+
+    def __call__(self, obs: jax.Array):
+        if self.config.shared:
+            features = self.trunk(obs)
+            return (*self._heads_policy(features), self.value_head(features)[..., 0])
+        return (*self.policy(obs), self.value(obs))

@@ -25,17 +25,22 @@ def learning_curve(metrics: dict[str, np.ndarray], out: Path, key: str, title: s
         for i, v in enumerate(row):
             last = v if not np.isnan(v) else last
             row[i] = last
-    if smooth > 1 and grid.shape[1] >= smooth:
-        kernel = np.ones(smooth) / smooth
-        grid = np.array([np.convolve(np.nan_to_num(r, nan=np.nanmean(r) if np.any(~np.isnan(r)) else 0.0), kernel,
-                                     mode="same") for r in grid])
+    if smooth > 1:  # trailing mean over the last `smooth` iterations (no padding at the edges)
+        grid = np.array([[np.nanmean(r[max(0, i - smooth + 1): i + 1]) if np.any(~np.isnan(r[max(0, i - smooth + 1): i + 1]))
+                          else np.nan for i in range(len(r))] for r in grid])
     fig, ax = plt.subplots(figsize=(7, 4))
-    mean = np.nanmean(grid, axis=0)
+    with np.errstate(all="ignore"):
+        import warnings
+
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean = np.nanmean(grid, axis=0)
     ax.plot(steps, mean, label=f"mean of {len(seeds)} seed(s)")
     if len(seeds) > 1:
-        ax.fill_between(steps, np.nanmin(grid, axis=0), np.nanmax(grid, axis=0), alpha=0.25, label="min..max")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel(key.replace("_", " "))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            ax.fill_between(steps, np.nanmin(grid, axis=0), np.nanmax(grid, axis=0), alpha=0.25, label="min..max")
+    ax.set_xlabel("env steps (per seed)")
+    ax.set_ylabel(f"{key.replace('_', ' ').replace('episode ', '')} (last {smooth} iterations)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend()

@@ -50,7 +50,13 @@ CASES = [
     ("--set negative steps", lambda p: ["train", _write(p), "--set", "ppo.total_steps=-5"], "ppo.total_steps"),
     ("--seeds 0", lambda p: ["train", _write(p), "--seeds", "0"], "--seeds"),
     ("eval of a non-run directory", lambda p: ["eval", str(p)], "not a run directory"),
+    ("--out holds a run already", lambda p: ["train", _write(p), "--out", _old_run(p)], "--resume"),
 ]
+
+
+def _old_run(tmp_path):
+    (tmp_path / "old" / "checkpoints" / "1").mkdir(parents=True)
+    return str(tmp_path / "old")
 
 
 @pytest.mark.parametrize("name,argv,needle", CASES, ids=[c[0] for c in CASES])

@@ -22,8 +22,12 @@ def select_reset(done: jax.Array, reset_state, state):
     return jax.tree.map(pick, reset_state, state)
 
 
-def make_rollout(env, apply_fn: Callable, spec: ActionSpec, num_envs: int, unroll_length: int, gamma: float):
-    """Returns rollout(params, env_state, episodes, key) -> (env_state, episodes, transitions, finished).
+def make_rollout(env, policy_fn: Callable, value_fn: Callable, spec: ActionSpec, num_envs: int, unroll_length: int,
+                 gamma: float):
+    """Returns rollout(model, env_state, episodes, key) -> (env_state, episodes, transitions, finished).
+
+    policy_fn(model, obs) -> (means, log_std, logits) runs every step; value_fn(model, obs) -> value only
+    where an env timed out (the caller evaluates the critic on the stored observations in one batch).
 
     `env` is the raw env wrapped in Brax's EpisodeWrapper (time limit) but not auto-reset: this rollout
     resets finished envs itself so it can read the final observation and bootstrap time-outs
@@ -36,13 +40,17 @@ def make_rollout(env, apply_fn: Callable, spec: ActionSpec, num_envs: int, unrol
         params, env_state, episodes = carry  # params: whatever apply_fn takes as its first argument
         k_act, k_reset = jax.random.split(key)
         obs = env_state.obs
-        means, log_std, logits, value = apply_fn(params, obs)
+        means, log_std, logits = policy_fn(params, obs)
         action = distributions.sample(k_act, means, log_std, logits)
         log_prob = distributions.log_prob(action, means, log_std, logits)
         nxt = v_step(env_state, distributions.to_env(action, spec))
         done = nxt.done
         truncation = nxt.info["truncation"]
-        final_value = apply_fn(params, nxt.obs)[3]
+        # Only steps where some env timed out need V(final obs); under a vmap over seeds `cond` becomes a
+        # select and both sides run, which is still correct.
+        final_value = jax.lax.cond(
+            jnp.any(truncation > 0), lambda: value_fn(params, nxt.obs), lambda: jnp.zeros_like(done)
+        )
         reward = nxt.reward + gamma * truncation * final_value
 
         metrics = nxt.metrics
@@ -53,10 +61,12 @@ def make_rollout(env, apply_fn: Callable, spec: ActionSpec, num_envs: int, unrol
         keep = 1.0 - done
         episodes = EpisodeStats(ret * keep, score * keep, success * keep)
 
-        fresh = v_reset(jax.random.split(k_reset, num_envs))
-        env_state = select_reset(done, fresh, nxt)
-        transition = {"obs": obs, "action": action, "log_prob": log_prob, "value": value, "reward": reward,
-                      "done": done}
+        env_state = jax.lax.cond(
+            jnp.any(done > 0),
+            lambda: select_reset(done, v_reset(jax.random.split(k_reset, num_envs)), nxt),
+            lambda: nxt,
+        )
+        transition = {"obs": obs, "action": action, "log_prob": log_prob, "reward": reward, "done": done}
         return (params, env_state, episodes), (transition, finished)
 
     def rollout(params, env_state, episodes, key):

@@ -57,12 +57,15 @@ def make_train(cfg: TrainConfig) -> Trainer:
     network = ActorCritic(cfg.network, spec.n_continuous, spec.n_binary)
     optimizer = make_optimizer(cfg)
 
-    def apply(model, obs):
+    def _net(model, obs, method=None):
         """The network on normalised observations; model = (params, obs_stats)."""
         params, stats = model
-        return network.apply(params, stats.normalize(obs) if p.normalize_observations else obs)
+        return network.apply(params, stats.normalize(obs) if p.normalize_observations else obs, method=method)
 
-    rollout = make_rollout(env, apply, spec, p.num_envs, p.unroll_length, p.gamma)
+    apply = lambda model, obs: _net(model, obs)
+    policy = lambda model, obs: _net(model, obs, ActorCritic.policy)
+    value = lambda model, obs: _net(model, obs, ActorCritic.value)
+    rollout = make_rollout(env, policy, value, spec, p.num_envs, p.unroll_length, p.gamma)
     batch = p.batch_size
     minibatch = batch // p.num_minibatches
 
@@ -96,10 +99,11 @@ def make_train(cfg: TrainConfig) -> Trainer:
         rng, k_roll, k_upd = jax.random.split(state.rng, 3)
         model = (state.params, state.obs_stats)
         env_state, episodes, tr, finished = rollout(model, state.env_state, state.episodes, k_roll)
-        last_value = apply(model, env_state.obs)[3]
+        values = value(model, tr["obs"])  # the critic once over the whole rollout: (T, N)
+        last_value = value(model, env_state.obs)
         # As in Brax: statistics updated with this rollout before the SGD passes.
         stats = state.obs_stats.update(tr["obs"]) if p.normalize_observations else state.obs_stats
-        adv, target = gae(tr["reward"], tr["value"], tr["done"], last_value, p.gamma, p.gae_lambda)
+        adv, target = gae(tr["reward"], values, tr["done"], last_value, p.gamma, p.gae_lambda)
         data = {"obs": tr["obs"], "action": tr["action"], "log_prob": tr["log_prob"], "advantage": adv,
                 "target": target}
         data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
