@@ -156,7 +156,14 @@ def _train(args: argparse.Namespace) -> int:
         return _fail(str(err), code=1)
     print(f"trained {result.env_steps:,} env steps x {cfg.run.seeds} seed(s) in {out}: "
           f"final return {result.final_return:.3f}, game score {result.final_score:.3f}, "
-          f"success {result.final_success:.3f}")
+          f"success {result.final_success:.3f} (mean over seeds)")
+    if cfg.run.seeds > 1:
+        import numpy as np
+
+        for name, values in result.per_seed.items():
+            v = np.asarray(values)
+            print(f"  {name.replace('episode_', '')} per seed: {', '.join(f'{x:.3f}' for x in v)} "
+                  f"(std {np.nanstd(v):.3f}, min {np.nanmin(v):.3f}, max {np.nanmax(v):.3f})")
     print(f"learning curve: {result.plot}")
     return 0
 

@@ -35,6 +35,7 @@ class RunResult:
     final_success: float
     plot: Path
     sps: float
+    per_seed: dict
 
 
 def _summary_key(cfg: TrainConfig) -> str:
@@ -107,20 +108,25 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     plot = learning_curve(metrics, out / "learning_curve.png", key, title)
     result = RunResult(out, int(metrics["iteration"].max()), int(metrics["env_steps"].max()),
                        latest_finished(metrics, "episode_return"), latest_finished(metrics, "episode_score"),
-                       latest_finished(metrics, "episode_success"), plot, sps)
+                       latest_finished(metrics, "episode_success"), plot, sps,
+                       {k: latest_finished_per_seed(metrics, k) for k in ("episode_return", "episode_score", "episode_success")})
     (out / "summary.json").write_text(json.dumps({k: str(v) if isinstance(v, Path) else v
                                                   for k, v in dataclasses.asdict(result).items()}, indent=1))
     return result
 
 
-def latest_finished(metrics: dict, key: str) -> float:
-    """Mean over seeds of each seed's last iteration in which episodes finished (NaN if none did)."""
+def latest_finished_per_seed(metrics: dict, key: str) -> list[float]:
+    """Each seed's value in its last iteration in which episodes finished (NaN for a seed where none did)."""
     values = []
     for seed in np.unique(metrics["seed"]):
         rows = (metrics["seed"] == seed) & (metrics["episodes"] > 0)
-        if rows.any():
-            values.append(metrics[key][rows][np.argmax(metrics["iteration"][rows])])
-    return _nanmean(values)
+        values.append(float(metrics[key][rows][np.argmax(metrics["iteration"][rows])]) if rows.any() else math.nan)
+    return values
+
+
+def latest_finished(metrics: dict, key: str) -> float:
+    """Mean over seeds of `latest_finished_per_seed`."""
+    return _nanmean(latest_finished_per_seed(metrics, key))
 
 
 def _label(key: str) -> str:
