@@ -37,10 +37,10 @@ def make_rollout(env, policy_fn: Callable, value_fn: Callable, spec: ActionSpec,
     v_reset = jax.vmap(env.reset)
 
     def step(carry, key):
-        params, env_state, episodes = carry  # params: whatever apply_fn takes as its first argument
+        model, env_state, episodes = carry  # model: what policy_fn and value_fn take first
         k_act, k_reset = jax.random.split(key)
         obs = env_state.obs
-        means, log_std, logits = policy_fn(params, obs)
+        means, log_std, logits = policy_fn(model, obs)
         action = distributions.sample(k_act, means, log_std, logits)
         log_prob = distributions.log_prob(action, means, log_std, logits)
         nxt = v_step(env_state, distributions.to_env(action, spec))
@@ -49,7 +49,7 @@ def make_rollout(env, policy_fn: Callable, value_fn: Callable, spec: ActionSpec,
         # Only steps where some env timed out need V(final obs); under a vmap over seeds `cond` becomes a
         # select and both sides run, which is still correct.
         final_value = jax.lax.cond(
-            jnp.any(truncation > 0), lambda: value_fn(params, nxt.obs), lambda: jnp.zeros_like(done)
+            jnp.any(truncation > 0), lambda: value_fn(model, nxt.obs), lambda: jnp.zeros_like(done)
         )
         reward = nxt.reward + gamma * truncation * final_value
 
@@ -67,11 +67,11 @@ def make_rollout(env, policy_fn: Callable, value_fn: Callable, spec: ActionSpec,
             lambda: nxt,
         )
         transition = {"obs": obs, "action": action, "log_prob": log_prob, "reward": reward, "done": done}
-        return (params, env_state, episodes), (transition, finished)
+        return (model, env_state, episodes), (transition, finished)
 
-    def rollout(params, env_state, episodes, key):
+    def rollout(model, env_state, episodes, key):
         (_, env_state, episodes), (transitions, finished) = jax.lax.scan(
-            step, (params, env_state, episodes), jax.random.split(key, unroll_length)
+            step, (model, env_state, episodes), jax.random.split(key, unroll_length)
         )
         return env_state, episodes, transitions, finished
 
