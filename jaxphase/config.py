@@ -13,6 +13,9 @@ from typing import Any, Callable, Mapping, Sequence
 
 import yaml
 
+from envs.pyflags.config import PyFlagsConfig
+
+_GAME = PyFlagsConfig()  # the game's defaults are defined once, there
 ENV_NAMES = ("pyflags", "pyflags-reach")
 ACTIVATIONS = ("tanh", "relu")
 METHODS = ("ppo",)
@@ -38,12 +41,12 @@ class EnvConfig:
     """Which environment and its settings (PyFlags fields as in `envs.pyflags.PyFlagsConfig`)."""
 
     name: str = "pyflags"
-    horizon: int = 20480
-    reload_steps: int = 100
-    respawn_min: int = 100
-    respawn_max: int = 200
-    opponent_noise: float = 0.0
-    map_file: str = "default"
+    horizon: int = _GAME.horizon
+    reload_steps: int = _GAME.reload_steps
+    respawn_min: int = _GAME.respawn_min
+    respawn_max: int = _GAME.respawn_max
+    opponent_noise: float = _GAME.opponent_noise
+    map_file: str = _GAME.map_file
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         name=(lambda v: v in ENV_NAMES, f"one of {', '.join(ENV_NAMES)}"),
