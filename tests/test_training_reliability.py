@@ -130,3 +130,19 @@ def test_nan_loss_stops_training_and_keeps_the_last_good_checkpoint(straight, tm
     with pytest.raises(TrainingDiverged, match="not finite.*kept the last good checkpoint 4"):
         run_training(longer, out, resume=True, show_progress=False)
     assert Checkpoints(out / "checkpoints").steps() == before
+
+
+def test_train_key_equals_the_chunked_driver_loop():
+    """`make_train(cfg).train(key)` (one jittable program, PureJaxRL style) is the same computation as
+    init + repeated chunks, which is what the driver runs between its logging and checkpoints."""
+    trainer = make_train(CFG)
+    key = jax.random.PRNGKey(3)
+    whole, metrics = jax.jit(trainer.train)(key)
+    state = jax.jit(trainer.init)(key)
+    chunk = jax.jit(trainer.chunk)
+    for _ in range(CFG.iterations // CFG.run.chunk_iterations):
+        state, _ = chunk(state)
+    assert int(whole.iteration) == int(state.iteration) == CFG.iterations
+    assert metrics["loss"].shape == (CFG.iterations,)
+    for x, y in zip(jax.tree.leaves(whole.params), jax.tree.leaves(state.params)):
+        np.testing.assert_allclose(np.asarray(x), np.asarray(y), rtol=1e-6, atol=1e-7)
