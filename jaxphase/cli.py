@@ -80,6 +80,20 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=_seed, default=0)
     ev.add_argument("--video", type=_video_path, default=None, help="record the first episode")
 
+    rep = sub.add_parser("reproduce", help="train the paper's comparisons and write their figure and JSON summary")
+    rep.add_argument("experiment", choices=["pyflags-temporal"],
+                     help="pyflags-temporal: Figures A.2 and A.3 (temporal phasing variants and ablations vs PPO)")
+    rep.add_argument("--scale", choices=["cpu", "paper", "smoke"], default="cpu",
+                     help="cpu: the *_cpu.yaml presets (about an hour on 2 cores); paper: the appendix's settings; "
+                          "smoke: seconds, checks the pipeline only")
+    rep.add_argument("--seeds", type=_positive_int, default=4, help="seeds per method, trained as one vmap (default 4)")
+    rep.add_argument("--out", default=None, help="run directory (default runs/reproduce-<experiment>-<scale>)")
+    rep.add_argument("--results", default=None, help="where the figure and JSON go (default: --out)")
+    rep.add_argument("--resume", action="store_true", help="continue the methods' runs from their checkpoints")
+    rep.add_argument("--eval-episodes", type=_positive_int, default=None,
+                     help="episodes per seed for the final policy (default 256; the demonstrator gets 4x)")
+    rep.add_argument("--quiet", action="store_true", help="no progress output")
+
     bench = sub.add_parser("bench", help="speed benchmarks (ours and the alternative side by side)")
     bench_sub = bench.add_subparsers(dest="bench", required=True, parser_class=_Parser)
     env = bench_sub.add_parser("env", help="env steps per second: JAX simulator vs the reference env")
@@ -111,6 +125,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _train(args)
     if args.command == "eval":
         return _eval(args)
+    if args.command == "reproduce":
+        return _reproduce(args)
     if args.command == "bench" and args.bench == "env":
         from jaxphase.bench_env import bench_pyflags, format_table
 
@@ -165,6 +181,23 @@ def _train(args: argparse.Namespace) -> int:
             print(f"  {name.replace('episode_', '')} per seed: {', '.join(f'{x:.3f}' for x in v)} "
                   f"(std {np.nanstd(v):.3f}, min {np.nanmin(v):.3f}, max {np.nanmax(v):.3f})")
     print(f"learning curve: {result.plot}")
+    return 0
+
+
+def _reproduce(args: argparse.Namespace) -> int:
+    from jaxphase.config import ConfigError
+    from jaxphase.driver import TrainingDiverged
+    from jaxphase.reproduce import format_summary, reproduce_pyflags_temporal
+
+    try:
+        rep = reproduce_pyflags_temporal(args.scale, args.seeds, args.out, args.results, args.resume,
+                                         args.eval_episodes, show_progress=not args.quiet)
+    except ConfigError as err:
+        return _fail(str(err))
+    except TrainingDiverged as err:
+        return _fail(str(err), code=1)
+    print(format_summary(rep.summary))
+    print(f"figure: {rep.figure}\nsummary: {rep.json}")
     return 0
 
 

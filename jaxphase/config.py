@@ -18,7 +18,9 @@ from envs.pyflags.config import PyFlagsConfig
 _GAME = PyFlagsConfig()  # the game's defaults are defined once, there
 ENV_NAMES = ("pyflags", "pyflags-reach")
 ACTIVATIONS = ("tanh", "relu")
-METHODS = ("ppo",)
+METHODS = ("ppo", "temporal")
+MIXINGS = ("step", "block", "prefix")  # temporal phasing V1, V2, V3
+SCHEDULES = ("dynamic", "fixed")
 
 
 class ConfigError(ValueError):
@@ -114,6 +116,45 @@ class PPOConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class TemporalConfig:
+    """Temporal phasing (`method: temporal`); see docs/temporal_phasing.md and ../shared/spec/phasing.md.
+
+    mixing: who acts per step ("step", V1: RL with probability beta), per block of `block_steps` steps
+    ("block", V2) or for an episode prefix of beta x horizon steps ("prefix", V3).
+    schedule: "dynamic" (after every `window` finished episodes, beta += alpha if their mean game score is
+    >= threshold) or "fixed" (beta += alpha every `fixed_interval` episodes).
+    """
+
+    mixing: str = "step"
+    block_steps: int = 4
+    demo_noise: float = 0.2
+    importance_sampling: bool = True
+    schedule: str = "dynamic"
+    beta_init: float = 0.0
+    alpha: float = 0.1
+    window: int = 50
+    threshold: float = 0.0
+    fixed_interval: int = 1000
+    w_r_init: float = 1e-3
+    w_r_min: float = 1e-6
+    w_r_max: float = 1e-2
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        mixing=(lambda v: v in MIXINGS, f"one of {', '.join(MIXINGS)}"),
+        block_steps=(_positive, "an integer >= 1"),
+        demo_noise=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1] (the behaviour probability needs noise)"),
+        schedule=(lambda v: v in SCHEDULES, f"one of {', '.join(SCHEDULES)}"),
+        beta_init=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+        alpha=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1]"),
+        window=(_positive, "an integer >= 1 (episodes)"),
+        fixed_interval=(_positive, "an integer >= 1 (episodes)"),
+        w_r_init=(_positive, "a number > 0"),
+        w_r_min=(_positive, "a number > 0"),
+        w_r_max=(_positive, "a number > 0"),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
 class RunConfig:
     """Seeds, logging and checkpoint cadence."""
 
@@ -142,6 +183,7 @@ class TrainConfig:
     env: EnvConfig = EnvConfig()
     network: NetworkConfig = NetworkConfig()
     ppo: PPOConfig = PPOConfig()
+    temporal: TemporalConfig = TemporalConfig()
     run: RunConfig = RunConfig()
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(method=(lambda v: v in METHODS, f"one of {', '.join(METHODS)}"))
@@ -208,6 +250,12 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
     if cfg.ppo.batch_size % cfg.ppo.num_minibatches:
         raise ConfigError(f"ppo.num_minibatches={cfg.ppo.num_minibatches} must divide num_envs x unroll_length "
                           f"= {cfg.ppo.batch_size}")
+    t = cfg.temporal
+    if not t.w_r_min <= t.w_r_init <= t.w_r_max:
+        raise ConfigError(f"temporal.w_r_init={t.w_r_init} is out of range: allowed a number in [temporal.w_r_min, "
+                          f"temporal.w_r_max] = [{t.w_r_min}, {t.w_r_max}]")
+    if cfg.method == "temporal" and cfg.env.name != "pyflags":
+        raise ConfigError(f"method=temporal needs env.name=pyflags (the env with a demonstrator), got {cfg.env.name!r}")
     if cfg.env.map_file != "default" and not Path(cfg.env.map_file).is_file():
         raise ConfigError(f"env.map_file={cfg.env.map_file!r}: no such file (or use 'default')")
     return cfg

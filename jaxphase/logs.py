@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", "episode_success", "episodes",
-           "loss", "pg_loss", "v_loss", "entropy", "approx_kl", "grad_norm", "wall_s")
+           "loss", "pg_loss", "v_loss", "entropy", "approx_kl", "grad_norm", "beta", "w_r", "window_score",
+           "phase_episodes", "rl_fraction", "is_loss", "wall_s")
 
 
 class RunLog:
@@ -44,7 +45,10 @@ class RunLog:
                 row = {k: float(metrics[k][s, j]) for k in COLUMNS if k in metrics}
                 self._csv.writerow({"iteration": it, "env_steps": it * batch, "seed": s, "wall_s": round(wall_s, 3),
                                     **row})
-            for k in ("episode_return", "episode_score", "episode_success", "loss", "entropy", "approx_kl"):
+            for k in ("episode_return", "episode_score", "episode_success", "loss", "entropy", "approx_kl", "beta",
+                      "w_r", "rl_fraction", "is_loss"):
+                if k not in metrics:
+                    continue
                 v = np.nanmean(metrics[k][:, j]) if not np.all(np.isnan(metrics[k][:, j])) else math.nan
                 if not math.isnan(v):
                     self._tb.add_scalar(k, v, it * batch)

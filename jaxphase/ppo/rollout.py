@@ -22,12 +22,27 @@ def select_reset(done: jax.Array, reset_state, state):
     return jax.tree.map(pick, reset_state, state)
 
 
-def make_rollout(env, policy_fn: Callable, value_fn: Callable, spec: ActionSpec, num_envs: int, unroll_length: int,
-                 gamma: float):
-    """Returns rollout(model, env_state, episodes, key) -> (env_state, episodes, transitions, finished).
+def policy_behaviour(policy_fn: Callable, spec: ActionSpec) -> Callable:
+    """PPO's behaviour: the policy acts in every env. See `make_rollout` for the signature."""
 
-    policy_fn(model, obs) -> (means, log_std, logits) runs every step; value_fn(model, obs) -> value only
-    where an env timed out (the caller evaluates the critic on the stored observations in one batch).
+    def act(model, env_state, behaviour, key):
+        means, log_std, logits = policy_fn(model, env_state.obs)
+        action = distributions.sample(key, means, log_std, logits)
+        log_prob = distributions.log_prob(action, means, log_std, logits)
+        return action, distributions.to_env(action, spec), log_prob, {}, behaviour
+
+    return act
+
+
+def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unroll_length: int, gamma: float):
+    """Returns rollout(model, env_state, episodes, behaviour, key)
+    -> (env_state, episodes, behaviour, transitions, finished).
+
+    act_fn(model, env_state, behaviour, key) -> (stored action, env action, behaviour log-prob, extras,
+    behaviour) chooses the actions of a step (`policy_behaviour` for PPO; temporal phasing mixes in the
+    demonstrator); `behaviour` is whatever state it carries between steps, `extras` a dict stored with the
+    transition. value_fn(model, obs) -> value only where an env timed out (the caller evaluates the critic
+    on the stored observations in one batch).
 
     `env` is the raw env wrapped in Brax's EpisodeWrapper (time limit) but not auto-reset: this rollout
     resets finished envs itself so it can read the final observation and bootstrap time-outs
@@ -37,13 +52,11 @@ def make_rollout(env, policy_fn: Callable, value_fn: Callable, spec: ActionSpec,
     v_reset = jax.vmap(env.reset)
 
     def step(carry, key):
-        model, env_state, episodes = carry  # model: what policy_fn and value_fn take first
+        model, env_state, episodes, behaviour = carry  # model: what act_fn and value_fn take first
         k_act, k_reset = jax.random.split(key)
         obs = env_state.obs
-        means, log_std, logits = policy_fn(model, obs)
-        action = distributions.sample(k_act, means, log_std, logits)
-        log_prob = distributions.log_prob(action, means, log_std, logits)
-        nxt = v_step(env_state, distributions.to_env(action, spec))
+        action, env_action, log_prob, extras, behaviour = act_fn(model, env_state, behaviour, k_act)
+        nxt = v_step(env_state, env_action)
         done = nxt.done
         truncation = nxt.info["truncation"]
         # Only steps where some env timed out need V(final obs); under a vmap over seeds `cond` becomes a
@@ -66,13 +79,13 @@ def make_rollout(env, policy_fn: Callable, value_fn: Callable, spec: ActionSpec,
             lambda: select_reset(done, v_reset(jax.random.split(k_reset, num_envs)), nxt),
             lambda: nxt,
         )
-        transition = {"obs": obs, "action": action, "log_prob": log_prob, "reward": reward, "done": done}
-        return (model, env_state, episodes), (transition, finished)
+        transition = {"obs": obs, "action": action, "log_prob": log_prob, "reward": reward, "done": done, **extras}
+        return (model, env_state, episodes, behaviour), (transition, finished)
 
-    def rollout(model, env_state, episodes, key):
-        (_, env_state, episodes), (transitions, finished) = jax.lax.scan(
-            step, (model, env_state, episodes), jax.random.split(key, unroll_length)
+    def rollout(model, env_state, episodes, behaviour, key):
+        (_, env_state, episodes, behaviour), (transitions, finished) = jax.lax.scan(
+            step, (model, env_state, episodes, behaviour), jax.random.split(key, unroll_length)
         )
-        return env_state, episodes, transitions, finished
+        return env_state, episodes, behaviour, transitions, finished
 
     return rollout

@@ -16,16 +16,15 @@ import optax
 
 from envs.pyflags.env import brax_training
 
+from jaxphase.algorithm import Algorithm, make_algorithm
 from jaxphase.config import TrainConfig
 from jaxphase.envs_registry import make_env
 from jaxphase.networks import ActorCritic
 from jaxphase.normalization import RunningStats
-from jaxphase.ppo.losses import gae, ppo_loss
+from jaxphase.ppo.losses import gae
 from jaxphase.ppo.rollout import make_rollout
 from jaxphase.train_state import EpisodeStats, TrainState
 
-METRIC_KEYS = ("episode_return", "episode_score", "episode_success", "episodes", "loss", "pg_loss", "v_loss",
-               "entropy", "approx_kl", "grad_norm")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +41,7 @@ class Trainer:
     network: ActorCritic
     env: Any
     action_spec: Any
+    algorithm: Algorithm
 
 
 def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
@@ -65,7 +65,8 @@ def make_train(cfg: TrainConfig) -> Trainer:
     apply = lambda model, obs: _net(model, obs)
     policy = lambda model, obs: _net(model, obs, ActorCritic.policy)
     value = lambda model, obs: _net(model, obs, ActorCritic.value)
-    rollout = make_rollout(env, policy, value, spec, p.num_envs, p.unroll_length, p.gamma)
+    algo = make_algorithm(cfg, raw_env, policy, spec)
+    rollout = make_rollout(env, algo.behaviour, value, p.num_envs, p.unroll_length, p.gamma)
     batch = p.batch_size
     minibatch = batch // p.num_minibatches
 
@@ -77,38 +78,42 @@ def make_train(cfg: TrainConfig) -> Trainer:
         return TrainState(params=params, opt_state=optimizer.init(params), env_state=env_state,
                           episodes=EpisodeStats(zeros, zeros, zeros), rng=k_run,
                           iteration=jnp.zeros((), jnp.int32), env_steps=jnp.zeros((), jnp.int32),
-                          obs_stats=RunningStats.create(raw_env.observation_size))
+                          obs_stats=RunningStats.create(raw_env.observation_size), schedule=algo.init_schedule())
 
     def update_minibatch(carry, mb):
-        params, opt_state, stats = carry
-        grad_fn = jax.value_and_grad(ppo_loss, has_aux=True)
+        params, opt_state, stats, schedule = carry
+        grad_fn = jax.value_and_grad(algo.loss, has_aux=True)
         net = lambda prm, obs: apply((prm, stats), obs)
-        (_, metrics), grads = grad_fn(params, net, mb, p.clip_eps, p.vf_coef, p.ent_coef, p.normalize_advantage)
+        (_, metrics), grads = grad_fn(params, net, mb, schedule)
         updates, opt_state = optimizer.update(grads, opt_state, params)
         params = optax.apply_updates(params, updates)
-        return (params, opt_state, stats), {**metrics, "grad_norm": optax.global_norm(grads)}
+        return (params, opt_state, stats, schedule), {**metrics, "grad_norm": optax.global_norm(grads)}
 
     def update_epoch(carry, key):
-        params, opt_state, stats, data = carry
+        params, opt_state, stats, schedule, data = carry
         perm = jax.random.permutation(key, batch)
         shuffled = jax.tree.map(lambda x: x[perm].reshape((p.num_minibatches, minibatch) + x.shape[1:]), data)
-        (params, opt_state, stats), metrics = jax.lax.scan(update_minibatch, (params, opt_state, stats), shuffled)
-        return (params, opt_state, stats, data), metrics
+        (params, opt_state, stats, schedule), metrics = jax.lax.scan(
+            update_minibatch, (params, opt_state, stats, schedule), shuffled)
+        return (params, opt_state, stats, schedule, data), metrics
 
     def iteration(state: TrainState) -> tuple[TrainState, dict]:
         rng, k_roll, k_upd = jax.random.split(state.rng, 3)
         model = (state.params, state.obs_stats)
-        env_state, episodes, tr, finished = rollout(model, state.env_state, state.episodes, k_roll)
+        env_state, episodes, schedule, tr, finished = rollout(model, state.env_state, state.episodes,
+                                                              state.schedule, k_roll)
+        schedule, schedule_metrics = algo.update_schedule(schedule, finished)
         values = value(model, tr["obs"])  # the critic once over the whole rollout: (T, N)
         last_value = value(model, env_state.obs)
         # As in Brax: statistics updated with this rollout before the SGD passes.
         stats = state.obs_stats.update(tr["obs"]) if p.normalize_observations else state.obs_stats
         adv, target = gae(tr["reward"], values, tr["done"], last_value, p.gamma, p.gae_lambda)
         data = {"obs": tr["obs"], "action": tr["action"], "log_prob": tr["log_prob"], "advantage": adv,
-                "target": target}
+                "target": target, **{k: tr[k] for k in algo.data_keys}}
         data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
-        (params, opt_state, _, _), losses = jax.lax.scan(
-            update_epoch, (state.params, state.opt_state, stats, data), jax.random.split(k_upd, p.update_epochs)
+        (params, opt_state, _, _, _), losses = jax.lax.scan(
+            update_epoch, (state.params, state.opt_state, stats, schedule, data),
+            jax.random.split(k_upd, p.update_epochs)
         )
         done = finished["done"]
         n = done.sum()
@@ -119,10 +124,11 @@ def make_train(cfg: TrainConfig) -> Trainer:
             "episode_success": mean_done(finished["success"]),
             "episodes": n,
             **{k: v.mean() for k, v in losses.items()},
+            **schedule_metrics,
         }
         new_state = state.replace(params=params, opt_state=opt_state, env_state=env_state, episodes=episodes,
                                   rng=rng, iteration=state.iteration + 1, env_steps=state.env_steps + batch,
-                                  obs_stats=stats)
+                                  obs_stats=stats, schedule=schedule)
         return new_state, metrics
 
     def init_seeds(keys: jax.Array) -> TrainState:
@@ -138,4 +144,4 @@ def make_train(cfg: TrainConfig) -> Trainer:
         n_chunks = -(-cfg.iterations // cfg.run.chunk_iterations)
         return jax.lax.scan(lambda s, _: iteration(s), state, None, length=n_chunks * cfg.run.chunk_iterations)
 
-    return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec)
+    return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec, algo)

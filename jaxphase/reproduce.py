@@ -1,0 +1,287 @@
+"""`jaxphase reproduce pyflags-temporal`: Figures A.2 and A.3 of the paper, at CPU or paper scale.
+
+Trains temporal phasing V1, V2, V3, V1 without IS, V1 with the fixed-step schedule and plain PPO (each a
+preset in configs/pyflags/, seeds as one vmap, through the same driver as `jaxphase train`, so every run
+has its logs and checkpoints and `--resume` continues an interrupted reproduction), measures the
+demonstrator on the same protocol, and writes one figure (game score and beta against episodes, mean and
+spread over seeds) and a JSON summary.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import jax
+import numpy as np
+
+from jaxphase.config import TrainConfig, load_config
+from jaxphase.logs import read_metrics
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs" / "pyflags"
+
+# method -> preset stem; the CPU scale adds "_cpu" (PPO at CPU scale: ppo_temporal_cpu.yaml).
+METHODS = {
+    "TP V1": "temporal",
+    "TP V2": "temporal_v2",
+    "TP V3": "temporal_v3",
+    "TP no IS": "temporal_no_is",
+    "TP fixed step": "temporal_fixed_step",
+    "PPO": "ppo",
+}
+SCALES = ("cpu", "paper", "smoke")
+# smoke: seconds per method, to check the pipeline (tests use it); not a result.
+SMOKE = ["env.horizon=64", "network.hidden=[16, 16]", "ppo.num_envs=4", "ppo.unroll_length=32",
+         "ppo.num_minibatches=2", "ppo.update_epochs=1", "ppo.total_steps=768", "temporal.window=2",
+         "temporal.fixed_interval=3", "run.chunk_iterations=3", "run.checkpoint_every=2"]
+PAPER = {"TP V1": 1.6, "TP V2": -1.3, "TP V3": -2.5, "TP no IS": -3.8, "TP fixed step": -3.1}
+
+
+def preset(method: str, scale: str) -> Path:
+    stem = METHODS[method]
+    if scale != "paper":
+        stem = "ppo_temporal_cpu" if method == "PPO" else f"{stem}_cpu"
+    return CONFIGS / f"{stem}.yaml"
+
+
+def method_config(method: str, scale: str, seeds: int) -> TrainConfig:
+    overrides = [f"run.seeds={seeds}"] + (SMOKE if scale == "smoke" else [])
+    return load_config(preset(method, scale), overrides)
+
+
+# --- measuring ------------------------------------------------------------------------------------------
+def demonstrator_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tuple[float, float]:
+    """Mean and standard error of the game score of the eps-noisy rule player (the demonstrator) as blue,
+    over `episodes` episodes of the training protocol (same env, horizon, opponent and noise)."""
+    from jaxphase.envs_registry import make_env
+
+    env, _ = make_env(cfg.env)
+    eps, horizon = cfg.temporal.demo_noise, cfg.env.horizon
+
+    def episode(key):
+        k_reset, k_play = jax.random.split(key)
+
+        def body(s, k):
+            action, _ = env.demonstrator(s, k, eps)
+            nxt = env.step(s, action)
+            return nxt, nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]
+
+        _, score = jax.lax.scan(body, env.reset(k_reset), jax.random.split(k_play, horizon))
+        return score.sum()
+
+    scores = np.asarray(jax.jit(jax.vmap(episode))(jax.random.split(jax.random.PRNGKey(seed), episodes)))
+    return float(scores.mean()), float(scores.std(ddof=1) / math.sqrt(episodes))
+
+
+def policy_score(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321) -> list[float]:
+    """Each seed's final policy alone (beta = 1, actions sampled as in training) on the same protocol."""
+    from jaxphase import distributions
+    from jaxphase.checkpoint import Checkpoints
+    from jaxphase.ppo.train import make_train
+
+    trainer = make_train(cfg)
+    like = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
+    _, state = Checkpoints(run / "checkpoints").restore_latest(like)
+    env, spec, horizon = trainer.env, trainer.action_spec, cfg.env.horizon
+
+    def episode(model, key):
+        k_reset, k_play = jax.random.split(key)
+
+        def body(s, k):
+            means, log_std, logits, _ = trainer.apply(model, s.obs)
+            nxt = env.step(s, distributions.to_env(distributions.sample(k, means, log_std, logits), spec))
+            return nxt, nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]
+
+        _, score = jax.lax.scan(body, env.reset(k_reset), jax.random.split(k_play, horizon))
+        return score.sum()
+
+    keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
+    per_seed = jax.jit(jax.vmap(lambda m: jax.vmap(lambda k: episode(m, k))(keys)))((state.params, state.obs_stats))
+    return [float(x) for x in np.asarray(per_seed).mean(axis=1)]
+
+
+def episode_curves(metrics: dict) -> list[dict]:
+    """Per seed: cumulative episodes, and per iteration the mean score, beta and episode count."""
+    out = []
+    for s in np.unique(metrics["seed"]):
+        rows = metrics["seed"] == s
+        order = np.argsort(metrics["iteration"][rows])
+        n = np.nan_to_num(metrics["episodes"][rows][order])
+        beta = metrics["beta"][rows][order]
+        out.append({"episodes": np.cumsum(n), "count": n, "score": np.nan_to_num(metrics["episode_score"][rows][order]),
+                    "beta": np.where(np.isnan(beta), 1.0, beta)})  # PPO: the policy always acts
+    return out
+
+
+def binned(curve: dict, edges: np.ndarray, key: str) -> np.ndarray:
+    """Episode-weighted mean of `key` (score) or last value (beta) in each bin of cumulative episodes."""
+    idx = np.searchsorted(edges, curve["episodes"], side="right") - 1
+    values = np.full(len(edges) - 1, np.nan)
+    for b in range(len(edges) - 1):
+        sel = idx == b
+        if key == "score":
+            w = curve["count"][sel]
+            if w.sum() > 0:
+                values[b] = np.sum(curve["score"][sel] * w) / w.sum()
+        elif sel.any():
+            values[b] = curve[key][sel][-1]
+    if key == "beta":  # carry beta through bins in which no iteration ended
+        for b in range(1, len(values)):
+            values[b] = values[b - 1] if np.isnan(values[b]) else values[b]
+    return values
+
+
+def final_window(curve: dict, fraction: float = 0.1) -> float:
+    """Mean game score of the last `fraction` of a seed's training episodes (what the figure ends on)."""
+    total = curve["episodes"][-1]
+    sel = curve["episodes"] > (1.0 - fraction) * total
+    w = curve["count"][sel]
+    return float(np.sum(curve["score"][sel] * w) / w.sum()) if w.sum() > 0 else math.nan
+
+
+# --- the figure -----------------------------------------------------------------------------------------
+def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, bins: int = 60) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    total = max(c["episodes"][-1] for cs in curves.values() for c in cs)
+    edges = np.linspace(0, total, bins + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), sharex=True)
+    panels = [("Figure A.2: variants", ["TP V1", "TP V2", "TP V3", "PPO"]),
+              ("Figure A.3: ablations", ["TP V1", "TP no IS", "TP fixed step", "PPO"])]
+    colours = {"TP V1": "C0", "TP V2": "C1", "TP V3": "C2", "TP no IS": "C3", "TP fixed step": "C4", "PPO": "C7"}
+    for col, (name, methods) in enumerate(panels):
+        for row, key in enumerate(("score", "beta")):
+            ax = axes[row, col]
+            for m in methods:
+                if m not in curves:
+                    continue
+                grid = np.array([binned(c, edges, key) for c in curves[m]])
+                with np.errstate(all="ignore"):
+                    import warnings
+
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    mean, lo, hi = np.nanmean(grid, 0), np.nanmin(grid, 0), np.nanmax(grid, 0)
+                ax.plot(centres, mean, color=colours[m], label=f"{m} ({len(grid)} seeds)")
+                ax.fill_between(centres, lo, hi, color=colours[m], alpha=0.15)
+            if key == "score":
+                ax.axhline(demo, color="k", ls="--", lw=1, label=f"demonstrator ({demo:+.2f})")
+                ax.set_ylabel("game score per episode")
+                ax.set_title(name)
+            else:
+                ax.set_ylabel("beta (RL share)")
+                ax.set_ylim(-0.05, 1.05)
+                ax.set_xlabel("training episodes (per seed)")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8, loc="best")
+    fig.suptitle(title + "  (lines: mean over seeds; bands: min..max)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+# --- the command ----------------------------------------------------------------------------------------
+@dataclasses.dataclass
+class Reproduction:
+    summary: dict
+    figure: Path
+    json: Path
+
+
+def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Path | None = None,
+                               results: str | Path | None = None, resume: bool = False,
+                               eval_episodes: int | None = None, show_progress: bool = True) -> Reproduction:
+    from jaxphase.driver import run_training
+
+    out = Path(out or f"runs/reproduce-pyflags-temporal-{scale}")
+    results = Path(results) if results is not None else out
+    results.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
+    eval_episodes = eval_episodes or (16 if scale == "smoke" else 256)
+    say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
+    configs = {m: method_config(m, scale, seeds) for m in METHODS}  # every preset checked before any training
+    start = time.perf_counter()
+    curves, methods = {}, {}
+    for i, (m, cfg) in enumerate(configs.items()):
+        run = out / METHODS[m]
+        say(f"[{i + 1}/{len(configs)}] {m}: {preset(m, scale).name}, {cfg.ppo.total_steps:,} steps x {seeds} seeds "
+            f"-> {run}")
+        t0 = time.perf_counter()
+        resuming = resume and (run / "checkpoints").is_dir()
+        result = run_training(cfg, run, resume=resuming, show_progress=show_progress)
+        metrics = read_metrics(run / "metrics.csv")
+        curves[m] = episode_curves(metrics)
+        finals = [final_window(c) for c in curves[m]]
+        betas = [float(c["beta"][-1]) for c in curves[m]]
+        alone = policy_score(run, cfg, eval_episodes)
+        methods[m] = {
+            "final_score": float(np.nanmean(finals)), "final_score_per_seed": finals,
+            "final_beta": float(np.mean(betas)), "final_beta_per_seed": betas,
+            "seeds_at_beta_1": int(sum(b >= 1.0 for b in betas)),
+            "policy_score": float(np.mean(alone)), "policy_score_per_seed": alone,
+            "episodes_per_seed": [int(c["episodes"][-1]) for c in curves[m]],
+            "env_steps_per_seed": result.env_steps, "wall_s": round(time.perf_counter() - t0, 1),
+            "paper_final_score": PAPER.get(m), "preset": str(preset(m, scale).relative_to(CONFIGS.parent.parent)),
+        }
+        say(f"    final score {methods[m]['final_score']:+.3f} (last 10% of training episodes), final beta "
+            f"{methods[m]['final_beta']:.2f}, policy alone {methods[m]['policy_score']:+.3f}, "
+            f"{methods[m]['wall_s']:.0f} s")
+    demo_cfg = configs["TP V1"]
+    demo_mean, demo_se = demonstrator_score(demo_cfg, eval_episodes * 4)
+    say(f"demonstrator (eps {demo_cfg.temporal.demo_noise} rule player) on the same protocol: {demo_mean:+.3f} "
+        f"+- {demo_se:.3f} over {eval_episodes * 4} episodes")
+    summary = {
+        "command": f"jaxphase reproduce pyflags-temporal --scale {scale} --seeds {seeds}",
+        "scale": scale, "seeds": seeds, "horizon": demo_cfg.env.horizon,
+        "opponent_noise": demo_cfg.env.opponent_noise,
+        "demonstrator_score": demo_mean, "demonstrator_score_se": demo_se,
+        "demonstrator_episodes": eval_episodes * 4, "policy_eval_episodes_per_seed": eval_episodes,
+        "methods": methods,
+        "wall_s": round(time.perf_counter() - start, 1),
+        "machine": f"{platform.machine()}, {jax.device_count()} {jax.devices()[0].platform} device(s), "
+                   f"{_cores()} cores, jax {jax.__version__}",
+        "definitions": {
+            "final_score": "mean game score (captures - conceded) per episode over each seed's last 10% of training "
+                           "episodes (mixed control where beta < 1), then the mean over seeds",
+            "final_beta": "beta at the end of training, mean over seeds",
+            "policy_score": "the final policy alone (beta = 1, sampled actions) over policy_eval_episodes_per_seed "
+                            "episodes of the same protocol, mean over seeds",
+            "demonstrator_score": "the eps-noisy rule player as blue on the same protocol",
+        },
+    }
+    stem = "pyflags-temporal" if scale != "smoke" else "pyflags-temporal-smoke"
+    fig = figure(curves, demo_mean, results / f"{stem}.png",
+                 f"PyFlags temporal phasing, {scale} scale, horizon {demo_cfg.env.horizon}")
+    path = results / f"{stem}.json"
+    path.write_text(json.dumps(summary, indent=1))
+    return Reproduction(summary, fig, path)
+
+
+def _cores() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+
+
+def format_summary(summary: dict) -> str:
+    lines = [f"{'method':<14} {'final score':>12} {'final beta':>11} {'at beta 1':>10} {'policy alone':>13} "
+             f"{'paper':>7}"]
+    for m, r in summary["methods"].items():
+        paper = f"{r['paper_final_score']:+.1f}" if r["paper_final_score"] is not None else "-"
+        lines.append(f"{m:<14} {r['final_score']:>+12.3f} {r['final_beta']:>11.2f} "
+                     f"{r['seeds_at_beta_1']:>5}/{summary['seeds']:<4} {r['policy_score']:>+13.3f} {paper:>7}")
+    lines.append(f"demonstrator   {summary['demonstrator_score']:>+12.3f}  (+- {summary['demonstrator_score_se']:.3f})"
+                 f"{'':>22} {'~0':>7}")
+    return "\n".join(lines)
+
+
+

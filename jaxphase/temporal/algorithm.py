@@ -1,0 +1,74 @@
+"""Temporal phasing as an `Algorithm` of the PPO loop: mixed behaviour, IS loss, phase schedule.
+
+The schedule state (beta's advances, the score window, w_r) and the mixer's per-env choice live in
+`TrainState.schedule`, so a vmap over seeds gives every seed its own beta.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from jaxphase import distributions
+from jaxphase.algorithm import Algorithm
+from jaxphase.config import TrainConfig
+from jaxphase.distributions import ActionSpec
+from jaxphase.temporal import schedule as phase
+from jaxphase.temporal.losses import temporal_loss
+from jaxphase.temporal.mixing import rl_control
+
+
+@struct.dataclass
+class TemporalState:
+    phase: phase.PhaseState
+    control: jax.Array  # (num_envs,) bool: the RL policy acted at the last step
+
+
+def log_half_width(spec: ActionSpec) -> float:
+    """sum_d log(half width) of the continuous dims: the policy's density lives in the stored (unit) space,
+    so a demonstrator step stores log q_env + this, and exp(log pi - stored) = pi_env / q_env."""
+    return float(np.sum(np.log(0.5 * (np.asarray(spec.high) - np.asarray(spec.low)))))
+
+
+def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: ActionSpec) -> Algorithm:
+    t, p = cfg.temporal, cfg.ppo
+    jacobian = log_half_width(spec)
+    demonstrator = jax.vmap(lambda s, k: raw_env.demonstrator(s, k, t.demo_noise))
+
+    def init_schedule() -> TemporalState:
+        return TemporalState(phase.init_phase(t), jnp.zeros((p.num_envs,), bool))
+
+    def behaviour(model, env_state, schedule: TemporalState, key):
+        means, log_std, logits = policy_fn(model, env_state.obs)
+        # The policy draws with `key` itself, as PPO's behaviour does: at beta = 1 the rollout is PPO's.
+        action = distributions.sample(key, means, log_std, logits)
+        log_prob = distributions.log_prob(action, means, log_std, logits)
+        demo_action, log_q = demonstrator(env_state, jax.random.split(jax.random.fold_in(key, 1), p.num_envs))
+        beta = phase.beta(schedule.phase, t)
+        rl = rl_control(t.mixing, beta, env_state.info["steps"], schedule.control, jax.random.fold_in(key, 2),
+                        t.block_steps, cfg.env.horizon)
+        col = rl[:, None]
+        env_action = jnp.where(col, distributions.to_env(action, spec), demo_action)
+        stored = jnp.where(col, action, distributions.from_env(demo_action, spec))
+        behaviour_log_prob = jnp.where(rl, log_prob, log_q + jacobian)
+        extras = {"demo": 1.0 - rl.astype(action.dtype)}
+        return stored, env_action, behaviour_log_prob, extras, schedule.replace(control=rl)
+
+    def loss(params, net, mb, schedule: TemporalState):
+        value, metrics = temporal_loss(params, net, mb, p.clip_eps, p.vf_coef, p.ent_coef, schedule.phase.w_r,
+                                       t.importance_sampling, p.normalize_advantage)
+        return value, {**metrics, "rl_fraction": 1.0 - mb["demo"].mean()}
+
+    def update_schedule(schedule: TemporalState, finished: dict):
+        used = phase.beta(schedule.phase, t)
+        new = phase.update_phase(schedule.phase, finished["done"], finished["score"], finished["return"], t)
+        metrics = {"beta": used, "w_r": new.w_r, "window_score": new.window_score,
+                   "phase_episodes": new.episodes.astype(jnp.float32)}
+        return schedule.replace(phase=new), metrics
+
+    return Algorithm(init_schedule=init_schedule, behaviour=behaviour, loss=loss, update_schedule=update_schedule,
+                     data_keys=("demo",))

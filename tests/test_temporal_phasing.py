@@ -1,0 +1,293 @@
+"""Temporal phasing: the behaviour mixer, the IS loss, the phase schedule, and a short end-to-end run."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from envs.pyflags.env import brax_training
+from jaxphase.config import TemporalConfig, config_from_dict
+from jaxphase.ppo.losses import ppo_loss
+from jaxphase.ppo.rollout import make_rollout
+from jaxphase.ppo.train import make_train
+from jaxphase.temporal import schedule as phase
+from jaxphase.temporal.losses import temporal_loss
+from jaxphase.temporal.mixing import rl_control
+
+
+# --- the mixer ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("beta", [0.0, 0.1, 0.5, 0.9, 1.0])
+def test_step_mixing_gives_the_rl_policy_a_binomial_share_beta(beta):
+    n = 200_000
+    steps = jnp.zeros((n,), jnp.int32)
+    rl = np.asarray(rl_control("step", jnp.float32(beta), steps, jnp.zeros((n,), bool), jax.random.PRNGKey(3), 4, 100))
+    tol = 5.0 * np.sqrt(beta * (1 - beta) / n)  # 5 binomial standard errors
+    assert abs(rl.mean() - beta) <= tol
+    if beta in (0.0, 1.0):
+        assert rl.mean() == beta
+
+
+def _mix_episode(mixing: str, beta: float, horizon: int = 40, envs: int = 4000, m: int = 4) -> np.ndarray:
+    """(horizon, envs) choices of a whole episode, carrying `previous` as the rollout does."""
+
+    def body(prev, inp):
+        t, key = inp
+        rl = rl_control(mixing, jnp.float32(beta), jnp.full((envs,), t), prev, key, m, horizon)
+        return rl, rl
+
+    _, rl = jax.lax.scan(body, jnp.zeros((envs,), bool),
+                         (jnp.arange(horizon), jax.random.split(jax.random.PRNGKey(7), horizon)))
+    return np.asarray(rl)
+
+
+def test_block_mixing_holds_each_draw_for_m_steps():
+    rl = _mix_episode("block", 0.3, m=4)
+    blocks = rl.reshape(10, 4, -1)
+    assert (blocks == blocks[:, :1]).all()  # constant within every block of 4 steps
+    changes = (rl[1:] != rl[:-1]).any(axis=1)
+    assert not changes[np.arange(39) % 4 != 3].any()  # it only changes at block starts
+    first = blocks[:, 0].ravel()
+    assert abs(first.mean() - 0.3) <= 5 * np.sqrt(0.3 * 0.7 / first.size)
+
+
+@pytest.mark.parametrize("beta,handover", [(0.0, 0), (0.25, 10), (0.5, 20), (1.0, 40)])
+def test_prefix_mixing_hands_over_at_beta_times_horizon(beta, handover):
+    rl = _mix_episode("prefix", beta, horizon=40, envs=3)
+    assert rl[:handover].all() and not rl[handover:].any()
+
+
+# --- rollouts at beta = 0 and beta = 1 ---------------------------------------------------------------
+TINY = {
+    "env": {"name": "pyflags", "horizon": 1000, "opponent_noise": 0.2},
+    "network": {"hidden": [16, 16]},
+    "ppo": {"num_envs": 4, "unroll_length": 48, "num_minibatches": 2, "update_epochs": 1, "total_steps": 192},
+}
+
+
+def _trainer(method: str, **temporal):
+    raw = {**TINY, "method": method, "temporal": temporal}
+    return make_train(config_from_dict(raw))
+
+
+def _rollout(trainer, state, key):
+    cfg = trainer.config
+    env = brax_training.EpisodeWrapper(trainer.env, episode_length=cfg.env.horizon, action_repeat=1)
+    zero_value = lambda model, obs: jnp.zeros(obs.shape[:-1])
+    run = make_rollout(env, trainer.algorithm.behaviour, zero_value, cfg.ppo.num_envs, cfg.ppo.unroll_length,
+                       cfg.ppo.gamma)
+    out = jax.jit(run)((state.params, state.obs_stats), state.env_state, state.episodes, state.schedule, key)
+    return out[3]
+
+
+def test_beta_zero_reproduces_the_rule_player_exactly():
+    # demo_noise 1e-9: the noisy player never replaces a dimension in this rollout, i.e. it is the rule player.
+    trainer = _trainer("temporal", demo_noise=1e-9)
+    state = trainer.init(jax.random.PRNGKey(0))
+    tr = _rollout(trainer, state, jax.random.PRNGKey(1))
+    env = trainer.env
+
+    def rule_step(s, _):
+        nxt = jax.vmap(env.step)(s, jax.vmap(env.rule_action)(s))
+        return nxt, s.obs
+
+    _, obs = jax.lax.scan(rule_step, state.env_state, None, length=trainer.config.ppo.unroll_length)
+    np.testing.assert_array_equal(np.asarray(tr["obs"]), np.asarray(obs))
+    assert np.all(np.asarray(tr["demo"]) == 1.0)
+    # log q = 3 log(1 - eps) (every dim kept) + log(half widths) = log(1 * 0.5): the stored-space density.
+    np.testing.assert_allclose(np.asarray(tr["log_prob"]), 3 * np.log1p(-1e-9) + np.log(0.5), rtol=1e-6)
+
+
+def test_beta_one_reproduces_the_policy_exactly():
+    tp = _trainer("temporal", beta_init=1.0)
+    ppo = _trainer("ppo")
+    state = tp.init(jax.random.PRNGKey(0))
+    ppo_state = ppo.init(jax.random.PRNGKey(0))
+    a = _rollout(tp, state, jax.random.PRNGKey(2))
+    b = _rollout(ppo, ppo_state, jax.random.PRNGKey(2))
+    for k in ("obs", "action", "log_prob", "reward", "done"):
+        np.testing.assert_array_equal(np.asarray(a[k]), np.asarray(b[k]), err_msg=k)
+    assert np.all(np.asarray(a["demo"]) == 0.0)
+
+
+def test_demonstrator_steps_store_the_behaviour_probability_of_the_noisy_player():
+    trainer = _trainer("temporal", demo_noise=0.5)
+    state = trainer.init(jax.random.PRNGKey(4))
+    tr = jax.device_get(_rollout(trainer, state, jax.random.PRNGKey(5)))
+    lp = tr["log_prob"] - np.log(0.5)  # back to the env-space mixture
+    # Each dim is kept (1 - eps, continuous as a probability; fire 1 - eps/2) or replaced (eps/width; eps/2).
+    cont = [np.log(0.5), np.log(0.5 / 2.0), np.log(0.5 / 1.0)]
+    fire = [np.log(0.75), np.log(0.25)]
+    possible = {round(a + b + f, 5) for a in cont[:2] for b in (cont[0], cont[2]) for f in fire}
+    assert {round(float(v), 5) for v in lp.ravel()} <= possible
+
+
+# --- the loss ----------------------------------------------------------------------------------------
+def _batch(rng, n, demo_fraction):
+    means = rng.normal(size=(n, 2)) * 0.5
+    log_std = np.full((n, 2), -0.5) + rng.normal(size=(n, 2)) * 0.1
+    logits = rng.normal(size=(n, 1))
+    value = rng.normal(size=n)
+    params = {"means": means, "log_std": log_std, "logits": logits, "value": value}
+    action = np.concatenate([rng.normal(size=(n, 2)), (rng.random((n, 1)) < 0.5)], -1)
+    batch = {"obs": np.zeros((n, 1)), "action": action, "log_prob": rng.normal(size=n) * 0.7 - 2.5,
+             "advantage": rng.normal(size=n), "target": rng.normal(size=n),
+             "demo": (rng.random(n) < demo_fraction).astype(np.float64)}
+    return params, batch
+
+
+def _apply(params, obs):
+    return params["means"], params["log_std"], params["logits"], params["value"]
+
+
+def _numpy_loss(params, batch, clip, vf, ent_coef, w_r):
+    m, ls, lg, v = params["means"], params["log_std"], params["logits"], params["value"]
+    u, b = batch["action"][:, :2], batch["action"][:, 2:]
+    std = np.exp(ls)
+    logp = np.sum(-0.5 * ((u - m) / std) ** 2 - ls - 0.5 * np.log(2 * np.pi), -1)
+    p = 1 / (1 + np.exp(-lg))
+    logp += np.sum(np.where(b > 0.5, np.log(p), np.log(1 - p)), -1)
+    adv = batch["advantage"]
+    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    rho = np.exp(logp - batch["log_prob"])
+    c = np.clip(rho, 1 - clip, 1 + clip)
+    d = batch["demo"]
+    term = np.maximum(-adv * rho, -adv * c)
+    l_rl = np.sum((1 - d) * term) / np.sum(1 - d)
+    z = np.sum(d * np.maximum(rho, c))
+    l_is = np.sum(d * term) / z + w_r * np.log(z)
+    l_v = 0.5 * np.mean((v - batch["target"]) ** 2)
+    h = np.mean(np.sum(ls + 0.5 * np.log(2 * np.pi * np.e), -1) + np.sum(-p * np.log(p) - (1 - p) * np.log(1 - p), -1))
+    return l_rl + l_is + vf * l_v - ent_coef * h, l_rl, l_is
+
+
+def test_is_loss_equals_the_formula_computed_in_numpy():
+    params, batch = _batch(np.random.default_rng(0), 64, 0.6)
+    with jax.enable_x64(True):
+        jp, jb = jax.tree.map(jnp.asarray, (params, batch))
+        loss, metrics = temporal_loss(jp, _apply, jb, 0.3, 0.5, 0.005, jnp.float64(1e-3), True, True)
+    expect, l_rl, l_is = _numpy_loss(params, batch, 0.3, 0.5, 0.005, 1e-3)
+    np.testing.assert_allclose(float(loss), expect, rtol=1e-10)
+    np.testing.assert_allclose(float(metrics["pg_loss"]), l_rl, rtol=1e-10)
+    np.testing.assert_allclose(float(metrics["is_loss"]), l_is, rtol=1e-10)
+
+
+def test_without_demonstrator_steps_it_is_the_ppo_loss():
+    params, batch = _batch(np.random.default_rng(1), 64, 0.0)
+    jp, jb = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), (params, batch))
+    tp, tp_m = temporal_loss(jp, _apply, jb, 0.2, 0.5, 0.005, jnp.float32(1e-3), True, True)
+    ref, ref_m = ppo_loss(jp, _apply, jb, 0.2, 0.5, 0.005, True)
+    np.testing.assert_allclose(float(tp), float(ref), rtol=1e-6)
+    assert float(tp_m["is_loss"]) == 0.0
+    g_tp = jax.grad(lambda p: temporal_loss(p, _apply, jb, 0.2, 0.5, 0.005, jnp.float32(1e-3), True, True)[0])(jp)
+    g_ref = jax.grad(lambda p: ppo_loss(p, _apply, jb, 0.2, 0.5, 0.005, True)[0])(jp)
+    for a, b in zip(jax.tree.leaves(g_tp), jax.tree.leaves(g_ref)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-5, atol=1e-8)
+
+
+def test_gradients_are_finite_and_no_is_drops_the_demonstrator_policy_term():
+    params, batch = _batch(np.random.default_rng(2), 64, 0.5)
+    batch["log_prob"][:8] = -60.0  # ratios up to e^55: extreme but finite in float32
+    batch["log_prob"][8:16] = 30.0
+    jp, jb = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), (params, batch))
+    for use_is in (True, False):
+        grads = jax.grad(lambda p: temporal_loss(p, _apply, jb, 0.3, 0.5, 0.005, jnp.float32(1e-2), use_is, True)[0])(jp)
+        assert all(np.isfinite(np.asarray(g)).all() for g in jax.tree.leaves(grads))
+    # No IS: the policy gradient on a demonstrator step's means is zero; its value still gets a gradient.
+    grads = jax.grad(lambda p: temporal_loss(p, _apply, jb, 0.3, 0.5, 0.0, jnp.float32(1e-2), False, True)[0])(jp)
+    demo = np.asarray(batch["demo"]) > 0.5
+    assert np.all(np.asarray(grads["means"])[demo] == 0.0)
+    assert np.all(np.asarray(grads["value"])[demo] != 0.0)
+    assert np.any(np.asarray(grads["means"])[~demo] != 0.0)
+
+
+# --- the schedule ------------------------------------------------------------------------------------
+def _run_schedule(cfg: TemporalConfig, scores, returns=None):
+    returns = np.zeros_like(scores) if returns is None else returns
+    s = phase.init_phase(cfg)
+    betas = []
+    step = jax.jit(lambda s, sc, r: phase.on_episode(s, sc, r, cfg))
+    for sc, r in zip(scores, returns):
+        s = step(s, jnp.float32(sc), jnp.float32(r))
+        betas.append(float(phase.beta(s, cfg)))
+    return s, np.array(betas)
+
+
+def test_dynamic_step_advances_only_when_the_window_passes_the_threshold():
+    cfg = TemporalConfig(window=5, alpha=0.25, threshold=0.0)
+    windows = [[0, 0, 0, 1, -1], [-1, 0, 0, 0, 0], [1, -1, -1, 0, 0], [0, 1, 0, 0, 0], [1, 1, 1, 1, 1],
+               [1, 1, 0, 0, 0], [0, 0, 0, 0, 0], [-1, 1, -1, 1, 0]]
+    # window means: 0 (pass), -0.2 (stay), -0.2 (stay), 0.2, 1, 0.4 (pass: beta 1), 0, 0 (stay at 1)
+    _, betas = _run_schedule(cfg, np.array(windows, np.float32).ravel())
+    ends = betas[4::5]
+    np.testing.assert_allclose(ends, [0.25, 0.25, 0.25, 0.5, 0.75, 1.0, 1.0, 1.0])
+    assert (np.diff(betas)[np.arange(39) % 5 != 3] == 0).all()  # beta only moves at window ends (episodes 5, 10, ..)
+    assert betas.max() == 1.0
+
+
+def test_beta_reaches_exactly_one_with_steps_that_do_not_add_up_in_float():
+    cfg = TemporalConfig(window=1, alpha=0.1, threshold=0.0)
+    s, betas = _run_schedule(cfg, np.zeros(30, np.float32))
+    assert betas[9] == 1.0 and betas[8] < 1.0 and int(s.advances) == 10
+    cfg = TemporalConfig(window=1, alpha=0.015, beta_init=0.1)  # the Fetch step: 60 advances
+    _, betas = _run_schedule(cfg, np.zeros(80, np.float32))
+    assert betas[59] == 1.0 and betas[58] < 1.0
+
+
+def test_fixed_step_advances_on_its_clock_whatever_the_score():
+    cfg = TemporalConfig(schedule="fixed", fixed_interval=7, alpha=0.1, window=5)
+    scores = np.full(100, -1.0, np.float32)  # every window fails the threshold
+    _, betas = _run_schedule(cfg, scores)
+    expect = np.minimum(0.1 * (np.arange(1, 101) // 7), 1.0)
+    np.testing.assert_allclose(betas, expect, atol=1e-6)
+
+
+def test_w_r_falls_tenfold_on_improvement_rises_otherwise_within_bounds():
+    cfg = TemporalConfig(w_r_init=1e-3, w_r_min=1e-6, w_r_max=1e-2)
+    returns = np.array([0, 1, 2, 3, 4, 5, 5, 4, 3, 2, 1], np.float32)
+    s = phase.init_phase(cfg)
+    seen = []
+    for r in returns:
+        s = phase.on_episode(s, jnp.float32(0), jnp.float32(r), cfg)
+        seen.append(float(s.w_r))
+    expect, w = [], 1e-3
+    prev = None
+    for r in returns:
+        w = w / 10 if prev is not None and r > prev else w * 10
+        w = min(max(w, 1e-6), 1e-2)
+        expect.append(w)
+        prev = r
+    np.testing.assert_allclose(seen, expect, rtol=1e-5)
+
+
+def test_update_phase_takes_a_rollouts_episodes_in_time_then_env_order():
+    cfg = TemporalConfig(window=3, alpha=0.1)
+    rng = np.random.default_rng(0)
+    done = (rng.random((20, 6)) < 0.15).astype(np.float32)
+    score = rng.integers(-1, 2, size=(20, 6)).astype(np.float32)
+    ret = rng.normal(size=(20, 6)).astype(np.float32)
+    got = jax.jit(lambda s: phase.update_phase(s, jnp.asarray(done), jnp.asarray(score), jnp.asarray(ret), cfg))(
+        phase.init_phase(cfg))
+    order = np.nonzero(done.ravel())[0]
+    expect, _ = _run_schedule(cfg, score.ravel()[order], ret.ravel()[order])
+    for f in dataclasses.fields(got):
+        np.testing.assert_allclose(np.asarray(getattr(got, f.name)), np.asarray(getattr(expect, f.name)), rtol=1e-6,
+                                   err_msg=f.name)
+
+
+# --- end to end --------------------------------------------------------------------------------------
+def test_a_short_temporal_phasing_run_advances_beta_with_finite_losses():
+    raw = {**TINY, "method": "temporal", "env": {**TINY["env"], "horizon": 64},
+           "ppo": {**TINY["ppo"], "total_steps": 192 * 6},
+           "temporal": {"window": 4, "alpha": 0.25}, "run": {"seeds": 2, "chunk_iterations": 6}}
+    trainer = make_train(config_from_dict(raw))
+    state = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(0), 2))
+    state, metrics = jax.jit(jax.vmap(trainer.chunk))(state)
+    metrics = jax.device_get(metrics)
+    assert np.isfinite(metrics["loss"]).all() and np.isfinite(metrics["is_loss"]).all()
+    assert (metrics["beta"][:, -1] > 0.0).all()  # every seed advanced at least once (each has its own beta)
+    assert (np.diff(metrics["beta"], axis=1) >= 0).all()
+    assert np.all(metrics["phase_episodes"][:, -1] == 4 * (6 * 48 // 64))  # 4 envs, each 4 whole episodes
