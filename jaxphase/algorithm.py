@@ -10,7 +10,6 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable
 
-
 from jaxphase.config import TrainConfig
 from jaxphase.distributions import ActionSpec
 from jaxphase.ppo.losses import ppo_loss

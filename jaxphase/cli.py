@@ -173,6 +173,8 @@ def _train(args: argparse.Namespace) -> int:
     print(f"trained {result.env_steps:,} env steps x {cfg.run.seeds} seed(s) in {out}: "
           f"final return {result.final_return:.3f}, game score {result.final_score:.3f}, "
           f"success {result.final_success:.3f} (mean over seeds)")
+    if result.demonstrator_score is not None:
+        print(f"  demonstrator on the same protocol: game score {result.demonstrator_score:+.3f}")
     if cfg.run.seeds > 1:
         import numpy as np
 

@@ -128,6 +128,7 @@ class TemporalConfig:
     mixing: str = "step"
     block_steps: int = 4
     demo_noise: float = 0.2
+    demo_jitter: float = 0.0
     importance_sampling: bool = True
     schedule: str = "dynamic"
     beta_init: float = 0.0
@@ -143,6 +144,7 @@ class TemporalConfig:
         mixing=(lambda v: v in MIXINGS, f"one of {', '.join(MIXINGS)}"),
         block_steps=(_positive, "an integer >= 1"),
         demo_noise=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1] (the behaviour probability needs noise)"),
+        demo_jitter=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1] (0: kept rule values exact)"),
         schedule=(lambda v: v in SCHEDULES, f"one of {', '.join(SCHEDULES)}"),
         beta_init=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
         alpha=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1]"),

@@ -36,6 +36,7 @@ class RunResult:
     plot: Path
     sps: float
     per_seed: dict
+    demonstrator_score: float | None = None  # temporal phasing: the demonstrator on the same protocol
 
 
 def _summary_key(cfg: TrainConfig) -> str:
@@ -95,7 +96,8 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
                 )
             log.write(c * per_chunk, batch, metrics, time.perf_counter() - start)
             sps = per_chunk * batch * cfg.run.seeds / dt
-            bar.update(per_chunk * batch, sps, _nanmean(metrics[key][:, -1]), _nanmean(metrics["episode_return"][:, -1]))
+            bar.update(per_chunk * batch, sps, _nanmean(metrics[key][:, -1]), _nanmean(metrics["episode_return"][:, -1]),
+                       _nanmean(metrics["beta"][:, -1]) if "beta" in metrics else None)
             if (c + 1) % cfg.run.checkpoint_every == 0 or c + 1 == n_chunks:
                 ckpts.save(c + 1, state)
     finally:
@@ -105,11 +107,20 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
 
     metrics = read_metrics(out / "metrics.csv")
     title = f"{cfg.env.name} / {cfg.method}: {_label(key)}"
-    plot = learning_curve(metrics, out / "learning_curve.png", key, title)
+    demo = None
+    if cfg.method == "temporal":  # the line the policy must pass, measured on the training protocol
+        from jaxphase.evaluate import demonstrator_score
+
+        demo = demonstrator_score(cfg, episodes=16 * cfg.run.eval_episodes)[0]
+    plot = learning_curve(metrics, out / "learning_curve.png", key, title,
+                          secondary="beta" if cfg.method == "temporal" else None,
+                          reference=None if demo is None else (demo, f"demonstrator ({demo:+.2f})"))
     result = RunResult(out, int(metrics["iteration"].max()), int(metrics["env_steps"].max()),
                        latest_finished(metrics, "episode_return"), latest_finished(metrics, "episode_score"),
                        latest_finished(metrics, "episode_success"), plot, sps,
-                       {k: latest_finished_per_seed(metrics, k) for k in ("episode_return", "episode_score", "episode_success")})
+                       {k: latest_finished_per_seed(metrics, k) for k in ("episode_return", "episode_score", "episode_success")
+                        + (("beta",) if cfg.method == "temporal" else ())},
+                       demo)
     (out / "summary.json").write_text(json.dumps({k: str(v) if isinstance(v, Path) else v
                                                   for k, v in dataclasses.asdict(result).items()}, indent=1))
     return result
@@ -150,11 +161,12 @@ class _progress:
             self.bar = tqdm(total=total, initial=initial, unit="step", unit_scale=True, file=sys.stderr,
                             dynamic_ncols=True, desc="train")
 
-    def update(self, steps: int, sps: float, headline: float, ret: float) -> None:
+    def update(self, steps: int, sps: float, headline: float, ret: float, beta: float | None = None) -> None:
         # Episodes end only every few chunks on long horizons: show the latest finished ones.
         self.last = (headline if not math.isnan(headline) else self.last[0], ret if not math.isnan(ret) else self.last[1])
         if self.bar is not None:
-            self.bar.set_postfix_str(f"SPS {sps:,.0f} | score/success {self.last[0]:.3f} | return {self.last[1]:.2f}")
+            phase = "" if beta is None else f" | beta {beta:.2f}"
+            self.bar.set_postfix_str(f"SPS {sps:,.0f} | score/success {self.last[0]:.3f} | return {self.last[1]:.2f}{phase}")
             self.bar.update(steps)
 
     def close(self) -> None:

@@ -1,9 +1,10 @@
-"""`jaxphase eval RUN`: restore the newest checkpoint of a run and play episodes with its policy."""
+"""`jaxphase eval RUN`: restore the newest checkpoint of a run and play episodes with its policy; and the
+demonstrator's score on a training protocol, the line a phasing run's policy must pass."""
 
 from __future__ import annotations
 
 import dataclasses
-
+import math
 from pathlib import Path
 
 import jax
@@ -13,7 +14,8 @@ import yaml
 
 from jaxphase import distributions
 from jaxphase.checkpoint import Checkpoints
-from jaxphase.config import ConfigError, config_from_dict
+from jaxphase.config import ConfigError, TrainConfig, config_from_dict
+from jaxphase.envs_registry import make_env
 from jaxphase.ppo.train import make_train
 
 
@@ -89,3 +91,24 @@ def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | Non
     result = evaluate_policy(trainer, model, episodes, seed, video)
     result.checkpoint = step
     return result
+
+
+def demonstrator_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tuple[float, float]:
+    """Mean and standard error of the game score of the eps-noisy rule player (the demonstrator) as blue,
+    over `episodes` episodes of the training protocol (same env, horizon, opponent and noise)."""
+    env, _ = make_env(cfg.env)
+    eps, horizon = cfg.temporal.demo_noise, cfg.env.horizon
+
+    def episode(key):
+        k_reset, k_play = jax.random.split(key)
+
+        def body(s, k):
+            action, _ = env.demonstrator(s, k, eps, cfg.temporal.demo_jitter)
+            nxt = env.step(s, action)
+            return nxt, nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]
+
+        _, score = jax.lax.scan(body, env.reset(k_reset), jax.random.split(k_play, horizon))
+        return score.sum()
+
+    scores = np.asarray(jax.jit(jax.vmap(episode))(jax.random.split(jax.random.PRNGKey(seed), episodes)))
+    return float(scores.mean()), float(scores.std(ddof=1) / math.sqrt(episodes))

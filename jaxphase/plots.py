@@ -7,11 +7,32 @@ from pathlib import Path
 import numpy as np
 
 
-def learning_curve(metrics: dict[str, np.ndarray], out: Path, key: str, title: str, smooth: int = 5) -> Path:
+def learning_curve(metrics: dict[str, np.ndarray], out: Path, key: str, title: str, smooth: int = 5,
+                   secondary: str | None = None, reference: tuple[float, str] | None = None) -> Path:
+    """`key` against env steps; with `secondary` (e.g. "beta") a second panel below it, unsmoothed;
+    `reference` = (value, label) draws a dashed line on the first panel (e.g. the demonstrator's score)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    panels = [(key, smooth)] + ([(secondary, 1)] if secondary else [])
+    fig, axes = plt.subplots(len(panels), 1, figsize=(7, 4 * len(panels)), sharex=True, squeeze=False)
+    if reference is not None:
+        axes[0, 0].axhline(reference[0], color="k", ls="--", lw=1, label=reference[1])
+    for ax, (k, sm) in zip(axes[:, 0], panels):
+        _panel(ax, metrics, k, sm)
+    axes[0, 0].set_title(title)
+    axes[-1, 0].set_xlabel("env steps (per seed)")
+    fig.tight_layout()
+    out = Path(out)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def _panel(ax, metrics: dict[str, np.ndarray], key: str, smooth: int) -> None:
+    import warnings
 
     steps = np.unique(metrics["env_steps"])
     seeds = np.unique(metrics["seed"]).astype(int)
@@ -28,10 +49,7 @@ def learning_curve(metrics: dict[str, np.ndarray], out: Path, key: str, title: s
     if smooth > 1:  # trailing mean over the last `smooth` iterations (no padding at the edges)
         grid = np.array([[np.nanmean(r[max(0, i - smooth + 1): i + 1]) if np.any(~np.isnan(r[max(0, i - smooth + 1): i + 1]))
                           else np.nan for i in range(len(r))] for r in grid])
-    fig, ax = plt.subplots(figsize=(7, 4))
-    with np.errstate(all="ignore"):
-        import warnings
-
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         mean = np.nanmean(grid, axis=0)
     ax.plot(steps, mean, label=f"mean of {len(seeds)} seed(s)")
@@ -39,13 +57,7 @@ def learning_curve(metrics: dict[str, np.ndarray], out: Path, key: str, title: s
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             ax.fill_between(steps, np.nanmin(grid, axis=0), np.nanmax(grid, axis=0), alpha=0.25, label="min..max")
-    ax.set_xlabel("env steps (per seed)")
-    ax.set_ylabel(f"{key.replace('_', ' ').replace('episode ', '')} (last {smooth} iterations)")
-    ax.set_title(title)
+    label = key.replace("_", " ").replace("episode ", "")
+    ax.set_ylabel(f"{label} (last {smooth} iterations)" if smooth > 1 else label)
     ax.grid(alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    out = Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out

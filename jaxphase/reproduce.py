@@ -20,7 +20,8 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from jaxphase.config import TrainConfig, load_config
+from jaxphase.config import ConfigError, TrainConfig, load_config
+from jaxphase.evaluate import demonstrator_score
 from jaxphase.logs import read_metrics
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs" / "pyflags"
@@ -39,6 +40,7 @@ SCALES = ("cpu", "paper", "smoke")
 SMOKE = ["env.horizon=64", "network.hidden=[16, 16]", "ppo.num_envs=4", "ppo.unroll_length=32",
          "ppo.num_minibatches=2", "ppo.update_epochs=1", "ppo.total_steps=768", "temporal.window=2",
          "temporal.fixed_interval=3", "run.chunk_iterations=3", "run.checkpoint_every=2"]
+# The paper's end values (Figures A.2, A.3), for 20,480-step episodes: not comparable in size with shorter ones.
 PAPER = {"TP V1": 1.6, "TP V2": -1.3, "TP V3": -2.5, "TP no IS": -3.8, "TP fixed step": -3.1}
 
 
@@ -55,29 +57,6 @@ def method_config(method: str, scale: str, seeds: int) -> TrainConfig:
 
 
 # --- measuring ------------------------------------------------------------------------------------------
-def demonstrator_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tuple[float, float]:
-    """Mean and standard error of the game score of the eps-noisy rule player (the demonstrator) as blue,
-    over `episodes` episodes of the training protocol (same env, horizon, opponent and noise)."""
-    from jaxphase.envs_registry import make_env
-
-    env, _ = make_env(cfg.env)
-    eps, horizon = cfg.temporal.demo_noise, cfg.env.horizon
-
-    def episode(key):
-        k_reset, k_play = jax.random.split(key)
-
-        def body(s, k):
-            action, _ = env.demonstrator(s, k, eps)
-            nxt = env.step(s, action)
-            return nxt, nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]
-
-        _, score = jax.lax.scan(body, env.reset(k_reset), jax.random.split(k_play, horizon))
-        return score.sum()
-
-    scores = np.asarray(jax.jit(jax.vmap(episode))(jax.random.split(jax.random.PRNGKey(seed), episodes)))
-    return float(scores.mean()), float(scores.std(ddof=1) / math.sqrt(episodes))
-
-
 def policy_score(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321) -> list[float]:
     """Each seed's final policy alone (beta = 1, actions sampled as in training) on the same protocol."""
     from jaxphase import distributions
@@ -120,7 +99,7 @@ def episode_curves(metrics: dict) -> list[dict]:
 
 def binned(curve: dict, edges: np.ndarray, key: str) -> np.ndarray:
     """Episode-weighted mean of `key` (score) or last value (beta) in each bin of cumulative episodes."""
-    idx = np.searchsorted(edges, curve["episodes"], side="right") - 1
+    idx = np.clip(np.searchsorted(edges, curve["episodes"], side="right") - 1, 0, len(edges) - 2)
     values = np.full(len(edges) - 1, np.nan)
     for b in range(len(edges) - 1):
         sel = idx == b
@@ -209,6 +188,12 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
     eval_episodes = eval_episodes or (16 if scale == "smoke" else 256)
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
     configs = {m: method_config(m, scale, seeds) for m in METHODS}  # every preset checked before any training
+    if not resume:  # fail now, not after an hour of training the methods before it
+        for m in METHODS:
+            ckpts = out / METHODS[m] / "checkpoints"
+            if ckpts.is_dir() and any(ckpts.iterdir()):
+                raise ConfigError(f"--out {out} already holds runs of this reproduction ({METHODS[m]}/): add --resume "
+                                  f"to continue them, or choose another --out")
     start = time.perf_counter()
     curves, methods = {}, {}
     for i, (m, cfg) in enumerate(configs.items()):
@@ -274,13 +259,13 @@ def _cores() -> int:
 
 def format_summary(summary: dict) -> str:
     lines = [f"{'method':<14} {'final score':>12} {'final beta':>11} {'at beta 1':>10} {'policy alone':>13} "
-             f"{'paper':>7}"]
+             f"{'paper (H 20480)':>16}"]
     for m, r in summary["methods"].items():
         paper = f"{r['paper_final_score']:+.1f}" if r["paper_final_score"] is not None else "-"
         lines.append(f"{m:<14} {r['final_score']:>+12.3f} {r['final_beta']:>11.2f} "
-                     f"{r['seeds_at_beta_1']:>5}/{summary['seeds']:<4} {r['policy_score']:>+13.3f} {paper:>7}")
+                     f"{r['seeds_at_beta_1']:>5}/{summary['seeds']:<4} {r['policy_score']:>+13.3f} {paper:>16}")
     lines.append(f"demonstrator   {summary['demonstrator_score']:>+12.3f}  (+- {summary['demonstrator_score_se']:.3f})"
-                 f"{'':>22} {'~0':>7}")
+                 f"{'':>22} {'~0':>16}")
     return "\n".join(lines)
 
 

@@ -113,16 +113,49 @@ def test_beta_one_reproduces_the_policy_exactly():
     assert np.all(np.asarray(a["demo"]) == 0.0)
 
 
-def test_demonstrator_steps_store_the_behaviour_probability_of_the_noisy_player():
-    trainer = _trainer("temporal", demo_noise=0.5)
+@pytest.mark.parametrize("jitter", [0.0, 0.1])
+def test_demonstrator_steps_store_the_behaviour_probability_of_the_noisy_player(jitter):
+    from envs.pyflags.rules import behaviour_log_prob
+
+    trainer = _trainer("temporal", demo_noise=0.3, demo_jitter=jitter)
     state = trainer.init(jax.random.PRNGKey(4))
-    tr = jax.device_get(_rollout(trainer, state, jax.random.PRNGKey(5)))
-    lp = tr["log_prob"] - np.log(0.5)  # back to the env-space mixture
-    # Each dim is kept (1 - eps, continuous as a probability; fire 1 - eps/2) or replaced (eps/width; eps/2).
-    cont = [np.log(0.5), np.log(0.5 / 2.0), np.log(0.5 / 1.0)]
-    fire = [np.log(0.75), np.log(0.25)]
-    possible = {round(a + b + f, 5) for a in cont[:2] for b in (cont[0], cont[2]) for f in fire}
-    assert {round(float(v), 5) for v in lp.ravel()} <= possible
+    model = (state.params, state.obs_stats)
+    for k in range(3):  # three steps' worth of fresh draws on the initial states
+        stored, env_action, log_prob, extras, _ = trainer.algorithm.behaviour(
+            model, state.env_state, state.schedule, jax.random.PRNGKey(10 + k))
+        rule = jax.vmap(trainer.env.rule_action)(state.env_state)
+        expect = behaviour_log_prob(rule, env_action, 0.3, jitter) + np.log(0.5)  # + log(half widths 1 and 0.5)
+        assert np.all(np.asarray(extras["demo"]) == 1.0)  # beta = 0: only the demonstrator acts
+        np.testing.assert_allclose(np.asarray(log_prob), np.asarray(expect), rtol=1e-6)
+        np.testing.assert_allclose(np.asarray(trainer_to_env(stored)), np.asarray(env_action), atol=1e-6)
+
+
+def trainer_to_env(stored):
+    from jaxphase import distributions
+
+    return distributions.to_env(stored, distributions.PYFLAGS_ACTIONS)
+
+
+@pytest.mark.parametrize("mixing,beta", [("prefix", 0.5), ("block", 0.5)])
+def test_v2_and_v3_restart_with_every_episode_in_a_real_rollout(mixing, beta):
+    # horizon 20, 48 steps: episodes restart at steps 20 and 40 of the rollout (time-outs reset inside it).
+    raw = {**TINY, "method": "temporal", "env": {**TINY["env"], "horizon": 20},
+           "temporal": {"mixing": mixing, "beta_init": beta, "block_steps": 4}}
+    trainer = make_train(config_from_dict(raw))
+    state = trainer.init(jax.random.PRNGKey(0))
+    tr = jax.device_get(_rollout(trainer, state, jax.random.PRNGKey(3)))
+    rl = 1.0 - tr["demo"]  # (48, 4)
+    step_in_episode = np.arange(48) % 20
+    assert np.all(tr["done"][step_in_episode == 19] == 1.0) and np.all(tr["done"][step_in_episode != 19] == 0.0)
+    if mixing == "prefix":
+        expect = (step_in_episode < 10).astype(float)[:, None] * np.ones((1, 4))
+        np.testing.assert_array_equal(rl, expect)
+    else:
+        block = (np.arange(48) // 20) * 5 + step_in_episode // 4  # episode, then block within it
+        for b in np.unique(block):
+            rows = rl[block == b]
+            assert (rows == rows[0]).all()  # one draw per block of 4 steps, blocks restart with the episode
+        assert 0.2 < rl.mean() < 0.8
 
 
 # --- the loss ----------------------------------------------------------------------------------------
@@ -206,10 +239,11 @@ def test_gradients_are_finite_and_no_is_drops_the_demonstrator_policy_term():
 
 # --- the schedule ------------------------------------------------------------------------------------
 def _run_schedule(cfg: TemporalConfig, scores, returns=None):
+    """Episodes of one env, one after the other, all fresh."""
     returns = np.zeros_like(scores) if returns is None else returns
-    s = phase.init_phase(cfg)
+    s = phase.init_phase(cfg, 1)
     betas = []
-    step = jax.jit(lambda s, sc, r: phase.on_episode(s, sc, r, cfg))
+    step = jax.jit(lambda s, sc, r: phase.on_episode(s, jnp.int32(0), sc, r, jnp.bool_(True), cfg))
     for sc, r in zip(scores, returns):
         s = step(s, jnp.float32(sc), jnp.float32(r))
         betas.append(float(phase.beta(s, cfg)))
@@ -248,34 +282,75 @@ def test_fixed_step_advances_on_its_clock_whatever_the_score():
 def test_w_r_falls_tenfold_on_improvement_rises_otherwise_within_bounds():
     cfg = TemporalConfig(w_r_init=1e-3, w_r_min=1e-6, w_r_max=1e-2)
     returns = np.array([0, 1, 2, 3, 4, 5, 5, 4, 3, 2, 1], np.float32)
-    s = phase.init_phase(cfg)
+    s, _ = _run_schedule(cfg, np.zeros_like(returns), returns)
     seen = []
+    s = phase.init_phase(cfg, 1)
     for r in returns:
-        s = phase.on_episode(s, jnp.float32(0), jnp.float32(r), cfg)
+        s = phase.on_episode(s, jnp.int32(0), jnp.float32(0), jnp.float32(r), jnp.bool_(True), cfg)
         seen.append(float(s.w_r))
-    expect, w = [], 1e-3
-    prev = None
-    for r in returns:
-        w = w / 10 if prev is not None and r > prev else w * 10
-        w = min(max(w, 1e-6), 1e-2)
-        expect.append(w)
-        prev = r
+    # first episode: no previous return, unchanged; then /10 on each rise (clipped at 1e-6), x10 on ties and falls
+    expect = [1e-3, 1e-4, 1e-5, 1e-6, 1e-6, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-2]
     np.testing.assert_allclose(seen, expect, rtol=1e-5)
 
 
-def test_update_phase_takes_a_rollouts_episodes_in_time_then_env_order():
+def _numpy_update_phase(cfg: TemporalConfig, state: dict, done, score, ret) -> dict:
+    """The rule written out: episodes in time-then-env order; an episode counts toward the window only if
+    it began at the current advances; w_r follows each env's own previous return."""
+    s = {k: np.array(v, dtype=np.float64 if k in ("w_r", "last_return") else None) for k, v in state.items()}
+    rollout_advances = int(s["advances"])
+    T, N = done.shape
+    for t in range(T):
+        for e in range(N):
+            if done[t, e] < 0.5:
+                continue
+            if s["started_at"][e] == s["advances"]:
+                s["window_sum"] = s["window_sum"] + score[t, e]
+                s["window_count"] = s["window_count"] + 1
+                if s["window_count"] >= cfg.window:
+                    mean = s["window_sum"] / s["window_count"]
+                    if mean >= cfg.threshold and cfg.alpha * s["advances"] < 1 - 1e-6:
+                        s["advances"] = s["advances"] + 1
+                    s["window_sum"], s["window_count"], s["window_score"] = 0.0, 0, mean
+            prev = s["last_return"][e]
+            if not np.isnan(prev):
+                w = s["w_r"] / 10 if ret[t, e] > prev else s["w_r"] * 10
+                s["w_r"] = min(max(w, cfg.w_r_min), cfg.w_r_max)
+            s["last_return"][e] = ret[t, e]
+            s["episodes"] = s["episodes"] + 1
+            s["started_at"][e] = rollout_advances
+    return s
+
+
+def test_update_phase_matches_the_rule_written_out_over_several_rollouts():
     cfg = TemporalConfig(window=3, alpha=0.1)
     rng = np.random.default_rng(0)
-    done = (rng.random((20, 6)) < 0.15).astype(np.float32)
-    score = rng.integers(-1, 2, size=(20, 6)).astype(np.float32)
-    ret = rng.normal(size=(20, 6)).astype(np.float32)
-    got = jax.jit(lambda s: phase.update_phase(s, jnp.asarray(done), jnp.asarray(score), jnp.asarray(ret), cfg))(
-        phase.init_phase(cfg))
-    order = np.nonzero(done.ravel())[0]
-    expect, _ = _run_schedule(cfg, score.ravel()[order], ret.ravel()[order])
-    for f in dataclasses.fields(got):
-        np.testing.assert_allclose(np.asarray(getattr(got, f.name)), np.asarray(getattr(expect, f.name)), rtol=1e-6,
-                                   err_msg=f.name)
+    state = phase.init_phase(cfg, 6)
+    ref = {f.name: np.asarray(getattr(state, f.name)) for f in dataclasses.fields(state)}
+    update = jax.jit(lambda s, d, sc, r: phase.update_phase(s, d, sc, r, cfg))
+    for _ in range(5):
+        done = (rng.random((20, 6)) < 0.15).astype(np.float32)
+        score = rng.integers(-1, 2, size=(20, 6)).astype(np.float32) + 0.5 * (rng.random((20, 6)) < 0.3)
+        ret = rng.normal(size=(20, 6)).astype(np.float32)
+        state = update(state, jnp.asarray(done), jnp.asarray(score), jnp.asarray(ret))
+        ref = _numpy_update_phase(cfg, ref, done, score, ret)
+        for k, v in ref.items():
+            np.testing.assert_allclose(np.asarray(getattr(state, k)), v, rtol=1e-5, err_msg=k)
+    assert int(state.advances) > 0
+
+
+def test_episodes_begun_before_an_advance_stay_out_of_the_next_window():
+    # 4 envs whose episodes all end together (as PyFlags' do): window 2 closes after 2 of the 4 and advances;
+    # the other 2 were played at the old beta, and so were the 4 already running: none of them may count.
+    cfg = TemporalConfig(window=2, alpha=0.25)
+    s = phase.init_phase(cfg, 4)
+    ends_now = jnp.zeros((3, 4)).at[2].set(1.0)
+    zeros = jnp.zeros((3, 4))
+    s = phase.update_phase(s, ends_now, zeros, zeros, cfg)  # rollout 1: 4 episodes end at its last step
+    assert int(s.advances) == 1 and int(s.window_count) == 0
+    s = phase.update_phase(s, ends_now, zeros, zeros, cfg)  # rollout 2: episodes begun in rollout 1, stale
+    assert int(s.advances) == 1 and int(s.window_count) == 0 and int(s.episodes) == 8
+    s = phase.update_phase(s, ends_now, zeros, zeros, cfg)  # rollout 3: begun in rollout 2 at beta 0.25
+    assert int(s.advances) == 2
 
 
 # --- end to end --------------------------------------------------------------------------------------
@@ -291,3 +366,28 @@ def test_a_short_temporal_phasing_run_advances_beta_with_finite_losses():
     assert (metrics["beta"][:, -1] > 0.0).all()  # every seed advanced at least once (each has its own beta)
     assert (np.diff(metrics["beta"], axis=1) >= 0).all()
     assert np.all(metrics["phase_episodes"][:, -1] == 4 * (6 * 48 // 64))  # 4 envs, each 4 whole episodes
+
+
+# --- the demonstrator's behaviour density -----------------------------------------------------------
+def test_jittered_demonstrator_log_prob_is_a_normalised_density_matching_its_samples():
+    from envs.pyflags.rules import behaviour_log_prob, noisy_action
+
+    eps, jitter = 0.2, 0.1
+    rule = jnp.array([0.95, 0.3, 0.0])
+    grid_a = jnp.linspace(-1.6, 1.6, 1601)
+    grid_l = jnp.linspace(-0.6, 1.6, 1101)
+    aa, ll = jnp.meshgrid(grid_a, grid_l, indexing="ij")
+    total = 0.0
+    for fire in (0.0, 1.0):
+        acts = jnp.stack([aa, ll, jnp.full_like(aa, fire)], -1)
+        dens = jnp.exp(behaviour_log_prob(jnp.broadcast_to(rule, acts.shape), acts, eps, jitter))
+        total += float(dens.sum() * (grid_a[1] - grid_a[0]) * (grid_l[1] - grid_l[0]))
+    assert abs(total - 1.0) < 5e-3
+    # Samples: the fraction kept near the rule value matches (1 - eps) x P(|N| < 2 sigma).
+    keys = jax.random.split(jax.random.PRNGKey(0), 3)
+    n = 100_000
+    acts, _ = noisy_action(jnp.broadcast_to(rule, (n, 3)), jax.random.uniform(keys[0], (n, 3)),
+                           jax.random.uniform(keys[1], (n, 3)), eps, jitter, jax.random.normal(keys[2], (n, 3)))
+    near = np.abs(np.asarray(acts[:, 1]) - 0.3) < 2 * jitter
+    expect = (1 - eps) * 0.9545 + eps * (4 * jitter / 1.0)
+    assert abs(near.mean() - expect) < 0.01

@@ -51,7 +51,31 @@ CASES = [
     ("--seeds 0", lambda p: ["train", _write(p), "--seeds", "0"], "--seeds"),
     ("eval of a non-run directory", lambda p: ["eval", str(p)], "not a run directory"),
     ("--out holds a run already", lambda p: ["train", _write(p), "--out", _old_run(p)], "--resume"),
+    ("unknown mixing", lambda p: ["train", _write(p, _temporal(mixing="random"))], "temporal.mixing"),
+    ("demonstrator without noise", lambda p: ["train", _write(p, _temporal(demo_noise=0.0))], "temporal.demo_noise"),
+    ("unknown schedule", lambda p: ["train", _write(p, _temporal(schedule="linear"))], "temporal.schedule"),
+    ("w_r_init outside its bounds", lambda p: ["train", _write(p, _temporal(w_r_init=0.5))], "temporal.w_r_init"),
+    ("temporal phasing without a demonstrator", lambda p: ["train", _write(p, lambda c: (c.update(method="temporal"),
+                                                                                      c["env"].update(name="pyflags-reach")))],
+     "method=temporal"),
+    ("reproduce an unknown experiment", lambda p: ["reproduce", "atari-temporal"], "experiment"),
+    ("reproduce --scale", lambda p: ["reproduce", "pyflags-temporal", "--scale", "huge"], "--scale"),
+    ("reproduce --seeds 0", lambda p: ["reproduce", "pyflags-temporal", "--seeds", "0"], "--seeds"),
+    ("reproduce into an old run", lambda p: ["reproduce", "pyflags-temporal", "--scale", "smoke", "--out", _old_reproduction(p)],
+     "--resume"),
 ]
+
+
+def _temporal(**values):
+    def edit(cfg):
+        cfg["method"] = "temporal"
+        cfg["temporal"].update(values)
+    return edit
+
+
+def _old_reproduction(tmp_path):
+    (tmp_path / "rep" / "temporal" / "checkpoints" / "2").mkdir(parents=True)
+    return str(tmp_path / "rep")
 
 
 def _old_run(tmp_path):

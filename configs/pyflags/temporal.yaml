@@ -3,6 +3,8 @@
 # lambda 0.94, lr 0.00003, clipping 0.3, ent_coef 0.005, batch_size 20480 (num_envs x unroll_length =
 # 32 x 640), alpha 0.1. Appendix A.2: beta += alpha when the last 50 episodes scored >= 0, else re-train.
 # Spec (shared/spec/phasing.md): beta_0 = 0, demonstrator noise eps 0.2, w_r from 1e-3 within [1e-6, 1e-2].
+# Ours: demo_jitter 0.1 (the kept rule value gets N(0, 0.1^2) noise, so that the behaviour probability is a
+# density and rho = pi / q an importance weight; docs/temporal_phasing.md).
 # Not in the paper (our choices): num_minibatches, update_epochs, vf_coef, max_grad_norm, total_steps, and
 # env.opponent_noise 0.2: red is the same eps-noisy rule player as the demonstrator, so that the
 # demonstrator's expected score is 0 by symmetry and "score >= 0" means "at least as good" (appendix A.2).
@@ -31,6 +33,7 @@ ppo:
 temporal:
   mixing: step
   demo_noise: 0.2
+  demo_jitter: 0.1         # kept rule values get N(0, 0.1^2) noise: q is a density (docs/temporal_phasing.md)
   importance_sampling: true
   schedule: dynamic
   beta_init: 0.0

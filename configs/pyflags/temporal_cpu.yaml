@@ -1,11 +1,13 @@
-# Temporal phasing V1 ("random step") on PyFlags, the paper's setting. Values from Table A.1 (temporal
-# phasing PPO hyperparameters, PyFlags row): network (512, 512) tanh shared by actor and critic, gamma 0.99,
-# lambda 0.94, lr 0.00003, clipping 0.3, ent_coef 0.005, batch_size 20480 (num_envs x unroll_length =
-# 32 x 640), alpha 0.1. Appendix A.2: beta += alpha when the last 50 episodes scored >= 0, else re-train.
-# Spec (shared/spec/phasing.md): beta_0 = 0, demonstrator noise eps 0.2, w_r from 1e-3 within [1e-6, 1e-2].
-# Not in the paper (our choices): num_minibatches, update_epochs, vf_coef, max_grad_norm, total_steps, and
-# env.opponent_noise 0.2: red is the same eps-noisy rule player as the demonstrator, so that the
-# demonstrator's expected score is 0 by symmetry and "score >= 0" means "at least as good" (appendix A.2).
+# Temporal phasing V1 ("random step") on PyFlags at CPU scale: about 10 minutes for 4 seeds on 2 cores.
+# Starts from temporal.yaml (Table A.1 and the spec); every change is for wall time only:
+#   env.horizon 20480 -> 1024 (the shortest horizon where a third of the demonstrator's games are decided)
+#   network.hidden (512, 512) -> (128, 128)
+#   ppo.num_envs x unroll_length 32 x 640 -> 16 x 256 (batch 4096 instead of 20480), num_minibatches 8 -> 4
+#   ppo.learning_rate 0.00003 -> 0.0003 (5x smaller batches and ~100x fewer steps than the paper)
+#   ppo.total_steps -> 6,000,000 per seed (about 5,900 episodes; the paper trains 30,000 of 20,480 steps)
+#   run.seeds 1 -> 4
+# Unchanged: gamma 0.99, lambda 0.94, clipping 0.3, ent_coef 0.005, alpha 0.1, window 50 episodes,
+# threshold 0, beta_0 0, demonstrator noise 0.2 (jitter 0.1), w_r 1e-3 in [1e-6, 1e-2], red = the same noisy rule player.
 method: temporal
 env:
   name: pyflags
@@ -16,7 +18,7 @@ network:
   activation: tanh
   shared: true
 ppo:
-  total_steps: 8_000_000
+  total_steps: 6_000_000
   num_envs: 16
   unroll_length: 256
   num_minibatches: 4
@@ -31,6 +33,7 @@ ppo:
 temporal:
   mixing: step
   demo_noise: 0.2
+  demo_jitter: 0.1         # kept rule values get N(0, 0.1^2) noise: q is a density (docs/temporal_phasing.md)
   importance_sampling: true
   schedule: dynamic
   beta_init: 0.0
@@ -44,4 +47,4 @@ run:
   seed: 0
   seeds: 4
   chunk_iterations: 20
-  checkpoint_every: 4
+  checkpoint_every: 2

@@ -32,6 +32,7 @@ ppo:
 temporal:
   mixing: step
   demo_noise: 0.2
+  demo_jitter: 0.1         # kept rule values get N(0, 0.1^2) noise: q is a density (docs/temporal_phasing.md)
   importance_sampling: false
   schedule: dynamic
   beta_init: 0.0

@@ -2,7 +2,10 @@
 
 A pure function of the game state (jittable, vmappable). The stochastic variant replaces each action
 dimension by a uniform value with probability eps, which gives it a behaviour log-probability for
-importance sampling (docs/pyflags.md, "The rule player").
+importance sampling (docs/pyflags.md, "The rule player"). With `jitter` > 0 the kept continuous values
+also get Gaussian noise of that standard deviation, so that the behaviour distribution has a density
+everywhere (a mixture (1 - eps) N(rule, jitter^2) + eps U(low, high)) instead of a point mass at the rule
+value; `jitter` = 0 is the plain eps-noisy player.
 """
 
 from __future__ import annotations
@@ -41,39 +44,52 @@ def rule_action(game: GameState, arena: Arena, tank: int) -> jax.Array:
     return jnp.where(game.alive[me], action, jnp.zeros_like(action))
 
 
-def noisy_action(rule: jax.Array, mask_u: jax.Array, value_u: jax.Array, eps: float) -> tuple[jax.Array, jax.Array]:
+def noisy_action(rule: jax.Array, mask_u: jax.Array, value_u: jax.Array, eps: float, jitter: float = 0.0,
+                 normal: jax.Array | None = None) -> tuple[jax.Array, jax.Array]:
     """Replace each dimension of `rule` (..., 3) by a uniform value where mask_u < eps.
 
-    mask_u, value_u: uniforms in [0, 1) of the same shape. Returns (action, behaviour log-prob (...)).
+    mask_u, value_u: uniforms in [0, 1) of the same shape; with jitter > 0, `normal` (standard normals of
+    the same shape) moves the kept continuous values by jitter x normal. Returns (action, log-prob (...)).
     """
     low = jnp.asarray(ACTION_LOW, rule.dtype)
     high = jnp.asarray(ACTION_HIGH, rule.dtype)
     replacement = low + (high - low) * value_u
     replacement = replacement.at[..., 2].set((value_u[..., 2] >= 0.5).astype(rule.dtype))
-    action = jnp.where(mask_u < eps, replacement, rule)
-    return action, behaviour_log_prob(rule, action, eps)
+    kept = rule if jitter <= 0.0 else rule.at[..., :2].add(jitter * normal[..., :2])
+    action = jnp.where(mask_u < eps, replacement, kept)
+    return action, behaviour_log_prob(rule, action, eps, jitter)
 
 
-def behaviour_log_prob(rule: jax.Array, action: jax.Array, eps: float) -> jax.Array:
+def behaviour_log_prob(rule: jax.Array, action: jax.Array, eps: float, jitter: float = 0.0) -> jax.Array:
     """log q(action) of the eps-noisy rule player whose rule action is `rule` (both (..., 3)).
 
-    Continuous dims: log(1 - eps) where the rule value was kept, log(eps / width) where it was replaced
-    (a density on the continuous part of the mixture). Fire: log(1 - eps/2) if equal, else log(eps/2).
+    jitter = 0, continuous dims: log(1 - eps) where the rule value was kept, log(eps / width) where it was
+    replaced (a probability for the point mass, a density for the uniform part). jitter > 0: the density
+    log((1 - eps) N(action; rule, jitter^2) + eps / width [action inside the bounds]).
+    Fire: log(1 - eps/2) if equal to the rule's, else log(eps/2).
     """
     width = jnp.asarray([2.0, 1.0], rule.dtype)
-    kept = action[..., :2] == rule[..., :2]
-    cont = jnp.where(kept, jnp.log1p(-eps), jnp.log(eps / width))
+    a, r = action[..., :2], rule[..., :2]
+    if jitter <= 0.0:
+        cont = jnp.where(a == r, jnp.log1p(-eps), jnp.log(eps / width))
+    else:
+        low, high = jnp.asarray(ACTION_LOW[:2], rule.dtype), jnp.asarray(ACTION_HIGH[:2], rule.dtype)
+        z = (a - r) / jitter
+        gauss = (1.0 - eps) * jnp.exp(-0.5 * z * z) / (jitter * jnp.sqrt(2.0 * jnp.pi))
+        uniform = jnp.where((a >= low) & (a <= high), eps / width, 0.0)
+        cont = jnp.log(gauss + uniform)
     same_fire = (action[..., 2] >= 0.5) == (rule[..., 2] >= 0.5)
     fire = jnp.where(same_fire, jnp.log1p(-eps / 2.0), jnp.log(eps / 2.0))
     return jnp.sum(cont, axis=-1) + fire
 
 
 def demonstrator_action(
-    game: GameState, arena: Arena, key: jax.Array, eps: float, tank: int = 0
+    game: GameState, arena: Arena, key: jax.Array, eps: float, tank: int = 0, jitter: float = 0.0
 ) -> tuple[jax.Array, jax.Array]:
-    """The stochastic demonstrator: rule action of `tank` with eps noise, and its behaviour log-prob."""
+    """The stochastic demonstrator: rule action of `tank` with eps noise (and jitter), and its log-prob."""
     k_mask, k_value = jax.random.split(key)
     rule = rule_action(game, arena, tank)
     mask_u = jax.random.uniform(k_mask, (3,), dtype=rule.dtype)
     value_u = jax.random.uniform(k_value, (3,), dtype=rule.dtype)
-    return noisy_action(rule, mask_u, value_u, eps)
+    normal = None if jitter <= 0.0 else jax.random.normal(jax.random.fold_in(key, 3), (3,), dtype=rule.dtype)
+    return noisy_action(rule, mask_u, value_u, eps, jitter, normal)

@@ -37,19 +37,20 @@ def log_half_width(spec: ActionSpec) -> float:
 def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: ActionSpec) -> Algorithm:
     t, p = cfg.temporal, cfg.ppo
     jacobian = log_half_width(spec)
-    demonstrator = jax.vmap(lambda s, k: raw_env.demonstrator(s, k, t.demo_noise))
+    demonstrator = jax.vmap(lambda s, k: raw_env.demonstrator(s, k, t.demo_noise, t.demo_jitter))
 
     def init_schedule() -> TemporalState:
-        return TemporalState(phase.init_phase(t), jnp.zeros((p.num_envs,), bool))
+        return TemporalState(phase.init_phase(t, p.num_envs), jnp.zeros((p.num_envs,), bool))
 
     def behaviour(model, env_state, schedule: TemporalState, key):
         means, log_std, logits = policy_fn(model, env_state.obs)
         # The policy draws with `key` itself, as PPO's behaviour does: at beta = 1 the rollout is PPO's.
+        # (fold_in(key, 1) equals split(key)[1], which the policy's sample uses inside: start at 3.)
         action = distributions.sample(key, means, log_std, logits)
         log_prob = distributions.log_prob(action, means, log_std, logits)
-        demo_action, log_q = demonstrator(env_state, jax.random.split(jax.random.fold_in(key, 1), p.num_envs))
+        demo_action, log_q = demonstrator(env_state, jax.random.split(jax.random.fold_in(key, 3), p.num_envs))
         beta = phase.beta(schedule.phase, t)
-        rl = rl_control(t.mixing, beta, env_state.info["steps"], schedule.control, jax.random.fold_in(key, 2),
+        rl = rl_control(t.mixing, beta, env_state.info["steps"], schedule.control, jax.random.fold_in(key, 4),
                         t.block_steps, cfg.env.horizon)
         col = rl[:, None]
         env_action = jnp.where(col, distributions.to_env(action, spec), demo_action)
@@ -64,9 +65,9 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
         return value, {**metrics, "rl_fraction": 1.0 - mb["demo"].mean()}
 
     def update_schedule(schedule: TemporalState, finished: dict):
-        used = phase.beta(schedule.phase, t)
         new = phase.update_phase(schedule.phase, finished["done"], finished["score"], finished["return"], t)
-        metrics = {"beta": used, "w_r": new.w_r, "window_score": new.window_score,
+        # beta after this rollout's episodes (the next rollout's); rl_fraction is the share this one used.
+        metrics = {"beta": phase.beta(new, t), "w_r": new.w_r, "window_score": new.window_score,
                    "phase_episodes": new.episodes.astype(jnp.float32)}
         return schedule.replace(phase=new), metrics
 
