@@ -93,22 +93,25 @@ def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | Non
     return result
 
 
+def game_score(env, act, horizon: int, key: jax.Array) -> jax.Array:
+    """Captures minus conceded over one `horizon`-step episode of `env` with blue playing
+    `act(state, key) -> env action` (jittable, vmappable over keys)."""
+    k_reset, k_play = jax.random.split(key)
+
+    def body(s, k):
+        nxt = env.step(s, act(s, k))
+        return nxt, nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]
+
+    _, score = jax.lax.scan(body, env.reset(k_reset), jax.random.split(k_play, horizon))
+    return score.sum()
+
+
 def demonstrator_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tuple[float, float]:
     """Mean and standard error of the game score of the eps-noisy rule player (the demonstrator) as blue,
     over `episodes` episodes of the training protocol (same env, horizon, opponent and noise)."""
     env, _ = make_env(cfg.env)
-    eps, horizon = cfg.temporal.demo_noise, cfg.env.horizon
-
-    def episode(key):
-        k_reset, k_play = jax.random.split(key)
-
-        def body(s, k):
-            action, _ = env.demonstrator(s, k, eps, cfg.temporal.demo_jitter)
-            nxt = env.step(s, action)
-            return nxt, nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]
-
-        _, score = jax.lax.scan(body, env.reset(k_reset), jax.random.split(k_play, horizon))
-        return score.sum()
-
-    scores = np.asarray(jax.jit(jax.vmap(episode))(jax.random.split(jax.random.PRNGKey(seed), episodes)))
+    t = cfg.temporal
+    act = lambda s, k: env.demonstrator(s, k, t.demo_noise, t.demo_jitter)[0]
+    keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
+    scores = np.asarray(jax.jit(jax.vmap(lambda k: game_score(env, act, cfg.env.horizon, k)))(keys))
     return float(scores.mean()), float(scores.std(ddof=1) / math.sqrt(episodes))

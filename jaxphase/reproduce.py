@@ -21,7 +21,7 @@ import jax
 import numpy as np
 
 from jaxphase.config import ConfigError, TrainConfig, load_config
-from jaxphase.evaluate import demonstrator_score
+from jaxphase.evaluate import demonstrator_score, game_score
 from jaxphase.logs import read_metrics
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs" / "pyflags"
@@ -66,18 +66,14 @@ def policy_score(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321) 
     trainer = make_train(cfg)
     like = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
     _, state = Checkpoints(run / "checkpoints").restore_latest(like)
-    env, spec, horizon = trainer.env, trainer.action_spec, cfg.env.horizon
+    env, spec = trainer.env, trainer.action_spec
 
     def episode(model, key):
-        k_reset, k_play = jax.random.split(key)
-
-        def body(s, k):
+        def act(s, k):
             means, log_std, logits, _ = trainer.apply(model, s.obs)
-            nxt = env.step(s, distributions.to_env(distributions.sample(k, means, log_std, logits), spec))
-            return nxt, nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]
+            return distributions.to_env(distributions.sample(k, means, log_std, logits), spec)
 
-        _, score = jax.lax.scan(body, env.reset(k_reset), jax.random.split(k_play, horizon))
-        return score.sum()
+        return game_score(env, act, cfg.env.horizon, key)
 
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
     per_seed = jax.jit(jax.vmap(lambda m: jax.vmap(lambda k: episode(m, k))(keys)))((state.params, state.obs_stats))
