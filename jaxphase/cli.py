@@ -1,4 +1,4 @@
-"""The `jaxphase` command line: `play` (a PyFlags match) and `bench` (speed measurements)."""
+"""The `jaxphase` command line: play, train, eval, reproduce and bench (speed measurements)."""
 
 from __future__ import annotations
 
@@ -97,11 +97,17 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="speed benchmarks (ours and the alternative side by side)")
     bench_sub = bench.add_subparsers(dest="bench", required=True, parser_class=_Parser)
     env = bench_sub.add_parser("env", help="env steps per second: JAX simulator vs the reference env")
-    env.add_argument("domain", choices=["pyflags"])
-    env.add_argument("--batches", type=_positive_int, nargs="+", default=[1, 256, 4096, 16384])
-    env.add_argument("--steps", type=_positive_int, default=1000, help="lax.scan length (default 1000)")
-    env.add_argument("--repeats", type=_positive_int, default=3, help="timed runs per batch; the median is kept")
-    env.add_argument("--reference-steps", type=_positive_int, default=3000)
+    env.add_argument("domain", choices=["pyflags", "fetch-pick-and-place", "fetch-slide"])
+    env.add_argument("--batches", type=_positive_int, nargs="+", default=None,
+                     help="batch sizes (default: 1 256 4096 16384 for pyflags, 64 256 1024 for fetch)")
+    env.add_argument("--steps", type=_positive_int, default=None,
+                     help="lax.scan length (default 1000 for pyflags, 20 for fetch)")
+    env.add_argument("--repeats", type=_positive_int, default=None,
+                     help="timed runs per batch after a warm-up; the median is kept (default 3, fetch 2)")
+    env.add_argument("--reference-steps", type=_positive_int, default=None,
+                     help="steps of the reference env (default 3000 for pyflags, 2000 for fetch)")
+    env.add_argument("--backends", nargs="+", choices=["mujoco", "mjx"], default=["mujoco", "mjx"],
+                     help="fetch only: physics backends to measure")
     env.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ppo = bench_sub.add_parser("ppo", help="PPO steps/s and return: ours vs Brax's PPO vs SB3 (if installed)")
     ppo.add_argument("--steps", type=_positive_int, default=204_800, help="training budget per trainer")
@@ -127,11 +133,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _eval(args)
     if args.command == "reproduce":
         return _reproduce(args)
+    if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-"):
+        from jaxphase.bench_fetch import bench_fetch, format_table as fetch_table
+
+        result = bench_fetch(args.domain.removeprefix("fetch-"), tuple(args.backends), tuple(args.batches or (64, 256, 1024)),
+                             args.steps or 20, args.repeats or 2, args.reference_steps or 2000,
+                             progress=None if args.json else print)
+        print(json.dumps(result) if args.json else fetch_table(result))
+        return 0
     if args.command == "bench" and args.bench == "env":
         from jaxphase.bench_env import bench_pyflags, format_table
 
-        result = bench_pyflags(args.batches, args.steps, args.repeats, args.reference_steps,
-                               progress=None if args.json else print)
+        result = bench_pyflags(args.batches or [1, 256, 4096, 16384], args.steps or 1000, args.repeats or 3,
+                               args.reference_steps or 3000, progress=None if args.json else print)
         print(json.dumps(result) if args.json else format_table(result))
         return 0
     if args.command == "bench" and args.bench == "ppo":

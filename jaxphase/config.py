@@ -16,7 +16,9 @@ import yaml
 from envs.pyflags.config import PyFlagsConfig
 
 _GAME = PyFlagsConfig()  # the game's defaults are defined once, there
-ENV_NAMES = ("pyflags", "pyflags-reach")
+ENV_NAMES = ("pyflags", "pyflags-reach", "fetch-pick-and-place", "fetch-slide")
+FETCH_BACKENDS = ("auto", "mujoco", "mjx")  # as envs.fetch.config.BACKENDS (not imported: it loads mujoco)
+FETCH_REWARD_FORMS = ("gymnasium", "paper")
 ACTIVATIONS = ("tanh", "relu")
 METHODS = ("ppo", "temporal")
 MIXINGS = ("step", "block", "prefix")  # temporal phasing V1, V2, V3
@@ -40,7 +42,8 @@ def _rules(**rules: Rule) -> dict[str, Rule]:
 
 @dataclasses.dataclass(frozen=True)
 class EnvConfig:
-    """Which environment and its settings (PyFlags fields as in `envs.pyflags.PyFlagsConfig`)."""
+    """Which environment and its settings (PyFlags fields as in `envs.pyflags.PyFlagsConfig`; the Fetch envs
+    read `horizon` (default 50 for them when left at PyFlags' default), `backend` and `reward_form`)."""
 
     name: str = "pyflags"
     horizon: int = _GAME.horizon
@@ -49,6 +52,8 @@ class EnvConfig:
     respawn_max: int = _GAME.respawn_max
     opponent_noise: float = _GAME.opponent_noise
     map_file: str = _GAME.map_file
+    backend: str = "auto"
+    reward_form: str = "gymnasium"
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         name=(lambda v: v in ENV_NAMES, f"one of {', '.join(ENV_NAMES)}"),
@@ -57,6 +62,8 @@ class EnvConfig:
         respawn_min=(_positive, "an integer >= 1"),
         respawn_max=(_positive, "an integer >= respawn_min"),
         opponent_noise=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+        backend=(lambda v: v in FETCH_BACKENDS, f"one of {', '.join(FETCH_BACKENDS)}"),
+        reward_form=(lambda v: v in FETCH_REWARD_FORMS, f"one of {', '.join(FETCH_REWARD_FORMS)}"),
     )
 
 

@@ -40,7 +40,7 @@ class RunResult:
 
 
 def _summary_key(cfg: TrainConfig) -> str:
-    return "episode_success" if cfg.env.name == "pyflags-reach" else "episode_score"
+    return "episode_success" if cfg.env.name == "pyflags-reach" or cfg.env.name.startswith("fetch-") else "episode_score"
 
 
 def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_progress: bool = True) -> RunResult:

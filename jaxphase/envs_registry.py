@@ -5,10 +5,18 @@ from __future__ import annotations
 from envs.pyflags import PyFlags, PyFlagsConfig, PyFlagsReach
 
 from jaxphase.config import EnvConfig
-from jaxphase.distributions import PYFLAGS_ACTIONS, ActionSpec
+from jaxphase.distributions import FETCH_ACTIONS, PYFLAGS_ACTIONS, ActionSpec
 
 
-def make_env(cfg: EnvConfig) -> tuple[PyFlags, ActionSpec]:
+def make_env(cfg: EnvConfig) -> tuple[object, ActionSpec]:
+    if cfg.name.startswith("fetch-"):
+        from envs.fetch import FetchConfig
+        from envs.fetch.env import Fetch
+
+        horizon = 50 if cfg.horizon == PyFlagsConfig().horizon else cfg.horizon
+        fetch = FetchConfig(task=cfg.name.removeprefix("fetch-"), backend=cfg.backend, reward_form=cfg.reward_form,
+                            horizon=horizon)
+        return Fetch(fetch), FETCH_ACTIONS
     game = PyFlagsConfig(
         horizon=cfg.horizon, reload_steps=cfg.reload_steps, respawn_min=cfg.respawn_min,
         respawn_max=cfg.respawn_max, opponent_noise=cfg.opponent_noise, map_file=cfg.map_file,

@@ -12,6 +12,7 @@ import numpy as np
 from envs.pyflags.config import FLAG_SIZE, MUZZLE_OFFSET, TANK_RADIUS
 from envs.pyflags.dynamics import Arena
 from envs.pyflags.state import GameState
+from envs.video import write_video  # noqa: F401  (re-exported: envs.pyflags.render.write_video)
 
 GRASS = (96, 150, 72)
 OBSTACLE = (110, 110, 110)
@@ -61,27 +62,6 @@ def render(game: GameState, arena: Arena, size: int = 400) -> jax.Array:
     near = jnp.sum((px[:, :, None, :] - bullets) ** 2, axis=-1) <= 16.0
     img = _paint(img, jnp.any(near & active, axis=-1), BULLET)
     return img
-
-
-def write_video(frames: np.ndarray, path: str | Path, fps: int = 30) -> Path:
-    """Write (T, H, W, 3) uint8 frames to an .mp4 (ffmpeg via imageio) or a .gif."""
-    import warnings
-
-    import imageio.v2 as imageio
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    frames = np.asarray(frames, dtype=np.uint8)
-    suffix = path.suffix.lower()
-    # imageio-ffmpeg starts ffmpeg with subprocess (fork + exec at once), which is safe beside JAX's threads.
-    warnings.filterwarnings("ignore", message="os.fork\\(\\) was called", category=RuntimeWarning)
-    if suffix == ".gif":
-        imageio.mimsave(path, list(frames), duration=1.0 / fps, loop=0)
-    elif suffix == ".mp4":
-        imageio.mimsave(path, list(frames), fps=fps, macro_block_size=1)
-    else:
-        raise ValueError(f"video path {str(path)!r}: the suffix must be .mp4 or .gif")
-    return path
 
 
 def save_rollout_video(games: GameState, arena: Arena, path: str | Path, frame_skip: int = 4, size: int = 400,

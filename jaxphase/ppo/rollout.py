@@ -68,7 +68,8 @@ def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unrol
 
         metrics = nxt.metrics
         ret = episodes.ret + nxt.reward
-        score = episodes.score + metrics["blue_captures"] - metrics["red_captures"]
+        zero = jnp.zeros_like(done)
+        score = episodes.score + metrics.get("blue_captures", zero) - metrics.get("red_captures", zero)
         success = jnp.maximum(episodes.success, metrics.get("success", jnp.zeros_like(done)))
         finished = {"done": done, "return": ret, "score": score, "success": success}
         keep = 1.0 - done

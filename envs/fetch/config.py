@@ -1,0 +1,37 @@
+"""Fetch env configuration (validated at construction, errors name the field and the allowed values)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from envs.fetch.model import TASKS
+
+BACKENDS = ("auto", "mujoco", "mjx")
+REWARD_FORMS = ("gymnasium", "paper")
+
+
+@dataclasses.dataclass(frozen=True)
+class FetchConfig:
+    """task: "pick-and-place" | "slide"; backend: "auto" (MuJoCo C on CPU, MJX on an accelerator), "mujoco"
+    or "mjx"; reward_form: "gymnasium" (-1/0) or "paper" (0/1); horizon: steps per episode (gymnasium: 50);
+    mjx_chunk: envs per MJX chunk under vmap; threads: MuJoCo C threads (0 = one per core)."""
+
+    task: str = "pick-and-place"
+    backend: str = "auto"
+    reward_form: str = "gymnasium"
+    horizon: int = 50
+    mjx_chunk: int = 64
+    threads: int = 0
+
+    def __post_init__(self):
+        if self.task not in TASKS:
+            raise ValueError(f"fetch task={self.task!r}: allowed values are {sorted(TASKS)}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"fetch backend={self.backend!r}: allowed values are {list(BACKENDS)}")
+        if self.reward_form not in REWARD_FORMS:
+            raise ValueError(f"fetch reward_form={self.reward_form!r}: allowed values are {list(REWARD_FORMS)}")
+        for name in ("horizon", "mjx_chunk"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"fetch {name}={getattr(self, name)!r}: must be an integer >= 1")
+        if int(self.threads) < 0:
+            raise ValueError(f"fetch threads={self.threads!r}: must be >= 0 (0 = one per core)")

@@ -1,0 +1,259 @@
+"""Two physics backends for the Fetch envs behind one functional interface.
+
+Both step the simplified model (`envs.fetch.model`) and exchange only small arrays with the env:
+
+- `PhysicsState` (qpos, qvel, qacc_warmstart): what MuJoCo carries from one step to the next for this
+  model (no activations, no plugins). It lives in the env state, so `lax.scan`, `vmap` and checkpoints
+  treat both backends the same.
+- `Readout`: the kinematic quantities the env needs after a step, read exactly as gymnasium reads them
+  from `MjData` after `mj_step`: site positions and the gripper link's pose from the kinematics of the
+  last substep (computed before its integration), and site velocities as that kinematics' Jacobian times
+  the new qvel.
+
+`MjxPhysics` runs MJX inside the traced program; under `vmap` it splits the batch into chunks of
+`chunk` envs run one after another by `lax.map` (a plain vmap at batch 256 does not compile in reasonable
+time on XLA:CPU, see ../shared/spec/fetch.md). `MujocoPhysics` steps MuJoCo C from inside `jit` through
+`jax.pure_callback` (batched with `vmap_method="broadcast_all"`), on a persistent pool of one thread per
+core, each with its own `MjData` (MuJoCo releases the GIL while it steps).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import io
+import os
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from flax import struct
+
+GRIP_SITE = "robot0:grip"
+OBJECT_SITE = "object0"
+GRIPPER_BODY = "robot0:gripper_link"
+FINGER_JOINTS = ("robot0:r_gripper_finger_joint", "robot0:l_gripper_finger_joint")  # gymnasium's order
+
+
+@struct.dataclass
+class PhysicsState:
+    qpos: jax.Array
+    qvel: jax.Array
+    qacc_warmstart: jax.Array
+
+
+@struct.dataclass
+class Readout:
+    grip_pos: jax.Array       # (3,) grip site position
+    object_pos: jax.Array     # (3,) object site position
+    object_xmat: jax.Array    # (9,) object site rotation matrix, row major
+    grip_velp: jax.Array      # (3,) grip site linear velocity (not yet x dt)
+    object_velp: jax.Array    # (3,) object site linear velocity
+    object_velr: jax.Array    # (3,) object site angular velocity
+    gripper_xpos: jax.Array   # (3,) gripper link body position (the mocap is reset to it)
+    gripper_xquat: jax.Array  # (4,)
+
+
+READOUT_SIZES = {"grip_pos": 3, "object_pos": 3, "object_xmat": 9, "grip_velp": 3, "object_velp": 3,
+                 "object_velr": 3, "gripper_xpos": 3, "gripper_xquat": 4}
+READOUT_WIDTH = sum(READOUT_SIZES.values())
+
+
+def split_readout(flat: jax.Array) -> Readout:
+    """(..., READOUT_WIDTH) -> Readout."""
+    parts, start = {}, 0
+    for name, size in READOUT_SIZES.items():
+        parts[name] = flat[..., start:start + size]
+        start += size
+    return Readout(**parts)
+
+
+class _Indices:
+    """Names resolved to indices once per model."""
+
+    def __init__(self, model: mujoco.MjModel):
+        site = lambda n: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, n)  # noqa: E731
+        self.grip_site = site(GRIP_SITE)
+        self.object_site = site(OBJECT_SITE)
+        self.gripper_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, GRIPPER_BODY)
+        joints = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in FINGER_JOINTS]
+        self.finger_qpos = np.array([model.jnt_qposadr[j] for j in joints])
+        self.finger_dof = np.array([model.jnt_dofadr[j] for j in joints])
+
+
+def mujoco_readout(model: mujoco.MjModel, data: mujoco.MjData, idx: _Indices, out: np.ndarray,
+                   jacp: np.ndarray, jacr: np.ndarray) -> None:
+    """Fill `out` (READOUT_WIDTH,) from `data` as gymnasium's observation code reads it."""
+    mujoco.mj_jacSite(model, data, jacp, None, idx.grip_site)
+    grip_velp = jacp @ data.qvel
+    mujoco.mj_jacSite(model, data, jacp, jacr, idx.object_site)
+    out[:] = np.concatenate([
+        data.site_xpos[idx.grip_site], data.site_xpos[idx.object_site], data.site_xmat[idx.object_site],
+        grip_velp, jacp @ data.qvel, jacr @ data.qvel,
+        data.xpos[idx.gripper_body], data.xquat[idx.gripper_body],
+    ])
+
+
+class MujocoPhysics:
+    """MuJoCo C on all cores, called from jit through `jax.pure_callback`."""
+
+    name = "mujoco"
+
+    def __init__(self, model: mujoco.MjModel, n_substeps: int, block_gripper: bool, threads: int | None = None):
+        self.model = model
+        self.n_substeps = n_substeps
+        self.block_gripper = block_gripper
+        self.idx = _Indices(model)
+        self.threads = max(1, threads or os.cpu_count() or 1)
+        self._pool = concurrent.futures.ThreadPoolExecutor(self.threads, thread_name_prefix="jaxphase-mujoco")
+        self._workers = [self._make_worker() for _ in range(self.threads)]
+
+    def _make_worker(self):
+        m = self.model
+        return mujoco.MjData(m), np.zeros((3, m.nv)), np.zeros((3, m.nv))
+
+    # --- host side ---------------------------------------------------------------------------------
+    def _run(self, work: Callable[[int, int, tuple], None], batch: int) -> None:
+        bounds = np.linspace(0, batch, self.threads + 1).astype(int)
+        futures = [self._pool.submit(work, int(lo), int(hi), self._workers[t])
+                   for t, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])) if hi > lo]
+        for f in futures:
+            f.result()
+
+    def _host(self, step: bool):
+        m, idx, nsub, block = self.model, self.idx, self.n_substeps, self.block_gripper
+
+        def host(qpos, qvel, warm, mocap_pos, mocap_quat, ctrl):
+            shape = qpos.shape[:-1]
+            n = int(np.prod(shape, dtype=int))
+            arrays = [np.asarray(a, np.float64).reshape(n, a.shape[-1])
+                      for a in (qpos, qvel, warm, mocap_pos, mocap_quat, ctrl)]
+            qpos, qvel, warm, mocap_pos, mocap_quat, ctrl = arrays
+            out_q, out_v, out_w = np.empty_like(qpos), np.empty_like(qvel), np.empty_like(warm)
+            out_r = np.empty((n, READOUT_WIDTH))
+
+            def work(lo, hi, worker):
+                d, jacp, jacr = worker
+                for i in range(lo, hi):
+                    d.qpos[:], d.qvel[:], d.qacc_warmstart[:] = qpos[i], qvel[i], warm[i]
+                    if step:
+                        d.mocap_pos[0], d.mocap_quat[0] = mocap_pos[i], mocap_quat[i]
+                        d.ctrl[:] = ctrl[i]
+                        mujoco.mj_step(m, d, nsub)
+                        if block:
+                            d.qpos[idx.finger_qpos] = 0.0
+                            mujoco.mj_forward(m, d)
+                    else:
+                        mujoco.mj_forward(m, d)
+                    out_q[i], out_v[i], out_w[i] = d.qpos, d.qvel, d.qacc_warmstart
+                    mujoco_readout(m, d, idx, out_r[i], jacp, jacr)
+
+            self._run(work, n)
+            f32 = np.float32
+            return (out_q.reshape(*shape, -1).astype(f32), out_v.reshape(*shape, -1).astype(f32),
+                    out_w.reshape(*shape, -1).astype(f32), out_r.reshape(*shape, -1).astype(f32))
+
+        return host
+
+    # --- traced side -------------------------------------------------------------------------------
+    def _call(self, state: PhysicsState, mocap_pos, mocap_quat, ctrl, step: bool):
+        m = self.model
+        f = jnp.float32
+        result = (jax.ShapeDtypeStruct((m.nq,), f), jax.ShapeDtypeStruct((m.nv,), f),
+                  jax.ShapeDtypeStruct((m.nv,), f), jax.ShapeDtypeStruct((READOUT_WIDTH,), f))
+        q, v, w, r = jax.pure_callback(self._host(step), result, state.qpos, state.qvel, state.qacc_warmstart,
+                                       mocap_pos, mocap_quat, ctrl, vmap_method="broadcast_all")
+        return PhysicsState(q, v, w), split_readout(r)
+
+    def forward(self, state: PhysicsState) -> tuple[PhysicsState, Readout]:
+        m = self.model
+        z = jnp.zeros
+        return self._call(state, z(3), z(4).at[0].set(1.0), z(m.nu), step=False)
+
+    def step(self, state: PhysicsState, mocap_pos, mocap_quat, ctrl) -> tuple[PhysicsState, Readout]:
+        return self._call(state, mocap_pos, mocap_quat, ctrl, step=True)
+
+
+def chunked_vmap(fn: Callable, chunk: int) -> Callable:
+    """`fn` (one env) whose batching rule runs the batch as `lax.map` over chunks of `chunk` envs."""
+
+    @jax.custom_batching.custom_vmap
+    def one(*args):
+        return fn(*args)
+
+    @one.def_vmap
+    def batched(axis_size, in_batched, *args):
+        args = jax.tree.map(lambda a, b: a if b else jnp.broadcast_to(a, (axis_size, *a.shape)),
+                            tuple(args), tuple(in_batched))
+        many = jax.vmap(fn)
+        if axis_size <= chunk:
+            out = many(*args)
+        else:
+            n_chunks = -(-axis_size // chunk)
+            pad = n_chunks * chunk - axis_size
+
+            def to_chunks(a):
+                a = jnp.concatenate([a, jnp.repeat(a[:1], pad, 0)]) if pad else a
+                return a.reshape(n_chunks, chunk, *a.shape[1:])
+
+            out = jax.lax.map(lambda xs: many(*xs), jax.tree.map(to_chunks, args))
+            out = jax.tree.map(lambda a: a.reshape(n_chunks * chunk, *a.shape[2:])[:axis_size], out)
+        return out, jax.tree.map(lambda _: True, out)
+
+    return one
+
+
+class MjxPhysics:
+    """MJX in the traced program (float32), the batch chunked under vmap."""
+
+    name = "mjx"
+
+    def __init__(self, model: mujoco.MjModel, n_substeps: int, block_gripper: bool, chunk: int = 64):
+        with contextlib.redirect_stdout(io.StringIO()):  # "Failed to import warp" on CPU
+            from mujoco import mjx
+            from mujoco.mjx._src import support
+        self._mjx, self._support = mjx, support
+        self.model = model
+        self.n_substeps = n_substeps
+        self.block_gripper = block_gripper
+        self.chunk = chunk
+        self.idx = _Indices(model)
+        self.mx = mjx.put_model(model)
+        self._step = chunked_vmap(self._step_one, chunk)
+        self._forward = chunked_vmap(self._forward_one, chunk)
+
+    def _data(self, state: PhysicsState):
+        d = self._mjx.make_data(self.mx)
+        return d.replace(qpos=state.qpos, qvel=state.qvel, qacc_warmstart=state.qacc_warmstart)
+
+    def _readout(self, d) -> tuple[PhysicsState, jax.Array]:
+        idx, mx = self.idx, self.mx
+        jacp_g, _ = self._support.jac(mx, d, d.site_xpos[idx.grip_site], mx.site_bodyid[idx.grip_site])
+        jacp_o, jacr_o = self._support.jac(mx, d, d.site_xpos[idx.object_site], mx.site_bodyid[idx.object_site])
+        flat = jnp.concatenate([
+            d.site_xpos[idx.grip_site], d.site_xpos[idx.object_site], d.site_xmat[idx.object_site].reshape(-1),
+            d.qvel @ jacp_g, d.qvel @ jacp_o, d.qvel @ jacr_o,
+            d.xpos[idx.gripper_body], d.xquat[idx.gripper_body],
+        ])
+        return PhysicsState(d.qpos, d.qvel, d.qacc_warmstart), flat
+
+    def _forward_one(self, state: PhysicsState):
+        return self._readout(self._mjx.forward(self.mx, self._data(state)))
+
+    def _step_one(self, state: PhysicsState, mocap_pos, mocap_quat, ctrl):
+        d = self._data(state).replace(mocap_pos=mocap_pos[None], mocap_quat=mocap_quat[None], ctrl=ctrl)
+        d = jax.lax.fori_loop(0, self.n_substeps, lambda _, d: self._mjx.step(self.mx, d), d)
+        if self.block_gripper:
+            d = d.replace(qpos=d.qpos.at[self.idx.finger_qpos].set(0.0))
+            d = self._mjx.forward(self.mx, d)
+        return self._readout(d)
+
+    def forward(self, state: PhysicsState) -> tuple[PhysicsState, Readout]:
+        s, flat = self._forward(state)
+        return s, split_readout(flat)
+
+    def step(self, state: PhysicsState, mocap_pos, mocap_quat, ctrl) -> tuple[PhysicsState, Readout]:
+        s, flat = self._step(state, mocap_pos, mocap_quat, ctrl)
+        return s, split_readout(flat)

@@ -1,0 +1,123 @@
+"""`jaxphase bench env fetch-pick-and-place|fetch-slide`: env steps/s of both physics backends vs gymnasium.
+
+One workload for all sides: every env takes actions from a fixed table of random actions (indexed by env
+and step), the observation is computed and consumed. Ours: `jit(vmap(step))` inside a `lax.scan`, per
+backend and batch, compile time measured apart; gymnasium-robotics: its own env stepped in a Python loop
+(one process, one core, as users run it).
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+from typing import Callable
+
+import envs.fetch  # noqa: F401  (XLA flag before JAX starts)
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from envs.fetch.config import FetchConfig
+from envs.fetch.env import Fetch
+from envs.fetch.model import TASKS
+
+ACTION_TABLE = 251
+
+
+def _actions(seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1, 1, (ACTION_TABLE, 4)).astype(np.float32)
+
+
+def _rollout(env: Fetch, batch: int, steps: int) -> Callable:
+    table = jnp.asarray(_actions())
+    ids = jnp.arange(batch)
+
+    def run(state):
+        def body(carry, t):
+            state, checksum = carry
+            state = jax.vmap(env.step)(state, table[(ids + 17 * t) % ACTION_TABLE])
+            return (state, checksum + state.obs.sum()), None
+
+        (_, checksum), _ = jax.lax.scan(body, (state, jnp.zeros(())), jnp.arange(steps))
+        return checksum
+
+    return jax.jit(run)
+
+
+def bench_backend(task: str, backend: str, batch: int, steps: int, repeats: int) -> dict:
+    env = Fetch(FetchConfig(task=task, backend=backend, horizon=10**9))
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
+    fn = _rollout(env, batch, steps)
+    t0 = time.perf_counter()
+    compiled = fn.lower(state).compile()
+    compile_s = time.perf_counter() - t0
+    compiled(state).block_until_ready()  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        compiled(state).block_until_ready()
+        times.append(time.perf_counter() - t0)
+    return {"backend": backend, "batch": batch, "steps_per_s": batch * steps / statistics.median(times),
+            "compile_s": compile_s, "run_s": statistics.median(times)}
+
+
+def bench_gymnasium(task: str, steps: int) -> float:
+    import gymnasium as gym
+    import gymnasium_robotics
+
+    gym.register_envs(gymnasium_robotics)
+    env = gym.make(TASKS[task].gym_id, max_episode_steps=10**9)
+    env.reset(seed=0)
+    table = _actions().astype(np.float64)
+    t0 = time.perf_counter()
+    for t in range(steps):
+        env.step(table[(17 * t) % ACTION_TABLE])
+    return steps / (time.perf_counter() - t0)
+
+
+def bench_fetch(task: str, backends=("mujoco", "mjx"), batches=(64, 256, 1024), steps: int = 20,
+                repeats: int = 2, reference_steps: int = 2000, progress: Callable[[str], None] | None = print) -> dict:
+    """Measure each backend at each batch and gymnasium-robotics; returns the `--json` object."""
+    say = progress or (lambda _msg: None)
+    rows = []
+    for backend in backends:
+        for batch in batches:
+            row = bench_backend(task, backend, batch, steps, repeats)
+            rows.append(row)
+            say(f"  {backend:>6} batch {batch:>5}: {row['steps_per_s']:>9,.0f} steps/s (compile {row['compile_s']:.1f} s)")
+    ref = bench_gymnasium(task, reference_steps)
+    say(f"  gymnasium-robotics {TASKS[task].gym_id} (Python loop): {ref:,.0f} steps/s")
+
+    def best(name):
+        mine = [r for r in rows if r["backend"] == name]
+        return max(mine, key=lambda r: r["steps_per_s"]) if mine else None
+
+    top = max(rows, key=lambda r: r["steps_per_s"])
+    result = {
+        "task": task, "jax_steps_per_s": top["steps_per_s"], "best_backend": top["backend"], "best_batch": top["batch"],
+        "reference_steps_per_s": ref, "ratio": top["steps_per_s"] / ref, "compile_s": top["compile_s"],
+        "scan_steps": steps, "rows": rows,
+        "machine": f"{platform.machine()}, {jax.device_count()} x {jax.devices()[0].platform}, {os.cpu_count()} cores, "
+                   f"jax {jax.__version__}, XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}",
+    }
+    for name in ("mjx", "mujoco"):
+        b = best(name)
+        result[f"{name}_steps_per_s"] = b["steps_per_s"] if b else None
+        result[f"{name}_compile_s"] = b["compile_s"] if b else None
+        result[f"{name}_ratio"] = b["steps_per_s"] / ref if b else None
+    return result
+
+
+def format_table(result: dict) -> str:
+    lines = [f"Fetch {result['task']} env steps/s ({result['machine']}; lax.scan of {result['scan_steps']} steps, "
+             "one step = 20 x 0.002 s)", f"{'backend':>8} {'batch':>6} {'steps/s':>10} {'compile s':>10} {'x gym':>7}"]
+    ref = result["reference_steps_per_s"]
+    for r in result["rows"]:
+        lines.append(f"{r['backend']:>8} {r['batch']:>6} {r['steps_per_s']:>10,.0f} {r['compile_s']:>10.1f} "
+                     f"{r['steps_per_s'] / ref:>7.2f}")
+    lines.append(f"{'gym':>8} {1:>6} {ref:>10,.0f} {'-':>10} {1.0:>7.2f}")
+    lines.append(f"best: {result['best_backend']} at batch {result['best_batch']}, {result['ratio']:.2f}x "
+                 "gymnasium-robotics' single-process rate")
+    return "\n".join(lines)

@@ -1,0 +1,162 @@
+"""Shared helpers for the Fetch tests: gymnasium oracles and one compiled rollout per (task, backend).
+
+Each (task, backend) compiles one program, once per test session: `state_from_physics` (the forward
+kinematics) followed by a 50-step rollout, over a batch that mixes open-loop probes (states copied from
+gymnasium, fixed actions: the observation and dynamics tests) with demonstrator episodes from `reset`
+(the task test). Sampling the resets is a second, tiny program.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+import envs.fetch  # noqa: F401  (sets the XLA flag before JAX starts)
+import gymnasium as gym
+import gymnasium_robotics
+import jax
+import jax.numpy as jnp
+import mujoco
+
+from envs.fetch import rules
+from envs.fetch.config import FetchConfig
+from envs.fetch.env import Fetch
+from envs.fetch.model import TASKS
+from envs.fetch.physics import PhysicsState
+
+gym.register_envs(gymnasium_robotics)
+
+HORIZON = 50
+PROBES = 8          # open-loop dynamics probes per batch
+PROBE_STEPS = 20
+# demonstrator episodes per backend: MuJoCo C is cheap, so Slide (success ~0.27) gets enough episodes
+# for its 5-point tolerance to be ~2 standard errors; MJX runs the issue's minimum of 200.
+EPISODES = {("pick-and-place", "mujoco"): 200, ("slide", "mujoco"): 1000,
+            ("pick-and-place", "mjx"): 200, ("slide", "mjx"): 200}
+GYM_EPISODES = {"pick-and-place": 200, "slide": 600}
+CHUNK = 52          # (PROBES + 200) / 4: four MJX chunks, no padding
+
+
+def gym_env(task: str):
+    return gym.make(TASKS[task].gym_id).unwrapped
+
+
+def gym_flat(obs: dict) -> np.ndarray:
+    return np.concatenate([obs["achieved_goal"], obs["desired_goal"], obs["observation"]])
+
+
+def gym_physics(g) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return g.data.qpos.copy(), g.data.qvel.copy(), g.data.qacc_warmstart.copy()
+
+
+@functools.lru_cache(maxsize=None)
+def fetch_env(task: str, backend: str) -> Fetch:
+    return Fetch(FetchConfig(task=task, backend=backend, mjx_chunk=CHUNK))
+
+
+@functools.lru_cache(maxsize=None)
+def compiled(task: str, backend: str):
+    env = fetch_env(task, backend)
+    sample = jax.jit(jax.vmap(env.initial_physics))
+    rule = rules.RULES[task]
+
+    def rollout(physics, goals, open_loop, use_rule):
+        state = jax.vmap(env.state_from_physics)(physics, goals)
+        first = state.obs
+
+        def body(state, a_open):
+            a = jnp.where(use_rule[:, None], rule(state.obs), a_open)
+            state = jax.vmap(env.step)(state, a)
+            return state, (state.obs, state.metrics["success"])
+
+        _, (obs, success) = jax.lax.scan(body, state, jnp.swapaxes(open_loop, 0, 1))
+        return first, jnp.swapaxes(obs, 0, 1), jnp.swapaxes(success, 0, 1)
+
+    return env, sample, jax.jit(rollout)
+
+
+def probe_actions(task: str, seed: int = 0) -> np.ndarray:
+    """(PROBES, HORIZON, 4) smooth open-loop actions that keep the gripper away from the object and,
+    in Slide, lift it off the table first (no contact: the regime where exact parity is expected)."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(HORIZON)[None, :, None]
+    phase = rng.uniform(0, 2 * np.pi, (PROBES, 1, 4))
+    a = 0.6 * np.sin(0.3 * t + phase)
+    a[..., 2] = 0.5 + 0.3 * np.sin(0.2 * t[..., 0] + phase[..., 2])  # mostly upward
+    if TASKS[task].block_gripper:
+        a[..., 3] = 0.0
+    return a.astype(np.float32)
+
+
+@functools.lru_cache(maxsize=None)
+def probe_start_states(task: str, seed: int = 0) -> tuple[dict, ...]:
+    """PROBES gymnasium states: a reset, a few random actions (so the arm moves: non-zero velocities), then
+    the object put back at rest out of the gripper's way (far -y corner), and gymnasium's observation there
+    (after mj_forward, i.e. the kinematics of the current qpos, as after a reset)."""
+    g = gym_env(task)
+    rng = np.random.default_rng(seed)
+    out = []
+    adr = g.model.jnt_qposadr[mujoco.mj_name2id(g.model, mujoco.mjtObj.mjOBJ_JOINT, "object0:joint")]
+    dof = g.model.jnt_dofadr[mujoco.mj_name2id(g.model, mujoco.mjtObj.mjOBJ_JOINT, "object0:joint")]
+    for i in range(PROBES):
+        g.reset(seed=seed + i)
+        for _ in range(i % 4):
+            g.step(rng.uniform(-1, 1, 4) * np.array([1, 1, 0.3, 1]))
+        g.data.qpos[adr:adr + 7] = np.r_[g.initial_gripper_xpos[:2] + np.array([0.1, -0.25]), g.height_offset, 1, 0, 0, 0]
+        g.data.qvel[dof:dof + 6] = 0.0
+        mujoco.mj_forward(g.model, g.data)
+        qpos, qvel, warm = gym_physics(g)
+        out.append({"qpos": qpos, "qvel": qvel, "warm": warm, "goal": g.goal.copy(), "obs": gym_flat(g._get_obs())})
+    return tuple(out)
+
+
+def gym_probe_grip(task: str, starts: list[dict], actions: np.ndarray) -> np.ndarray:
+    """(PROBES, PROBE_STEPS, 3) gymnasium grip positions under the open-loop probe actions."""
+    g = gym_env(task)
+    out = np.zeros((PROBES, PROBE_STEPS, 3))
+    for i, s in enumerate(starts):
+        g.reset(seed=0)
+        g.data.qpos[:], g.data.qvel[:], g.data.qacc_warmstart[:] = s["qpos"], s["qvel"], s["warm"]
+        g.goal = s["goal"].copy()
+        mujoco.mj_forward(g.model, g.data)
+        for t in range(PROBE_STEPS):
+            obs, *_ = g.step(actions[i, t].astype(np.float64))
+            out[i, t] = obs["observation"][:3]
+    return out
+
+
+@functools.lru_cache(maxsize=None)
+def gym_demo_success(task: str, episodes: int, seed: int = 10_000) -> tuple[float, float]:
+    """(final success rate, mean per-step success) of the rule demonstrator in the gymnasium env."""
+    g = gym_env(task)
+    rule = jax.jit(rules.RULES[task])
+    final, per_step = [], []
+    for ep in range(episodes):
+        obs, _ = g.reset(seed=seed + ep)
+        hits = []
+        for _ in range(HORIZON):
+            a = np.asarray(rule(jnp.asarray(gym_flat(obs), jnp.float32)), np.float64)
+            obs, _, _, _, info = g.step(a)
+            hits.append(info["is_success"])
+        final.append(hits[-1])
+        per_step.append(np.mean(hits))
+    return float(np.mean(final)), float(np.mean(per_step))
+
+
+@functools.lru_cache(maxsize=None)
+def jax_batch(task: str, backend: str, seed: int = 0) -> dict:
+    """One batch through (task, backend): PROBES open-loop probes from gymnasium states + demo episodes."""
+    env, sample, rollout = compiled(task, backend)
+    starts = probe_start_states(task)
+    n = EPISODES[task, backend]
+    physics, goals = sample(jax.random.split(jax.random.PRNGKey(seed), n))
+    probe = PhysicsState(*(jnp.asarray(np.stack([s[k] for s in starts]), jnp.float32) for k in ("qpos", "qvel", "warm")))
+    physics = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), probe, physics)
+    goals = jnp.concatenate([jnp.asarray(np.stack([s["goal"] for s in starts]), jnp.float32), goals])
+    actions = np.zeros((PROBES + n, HORIZON, 4), np.float32)
+    actions[:PROBES] = probe_actions(task)
+    use_rule = jnp.arange(PROBES + n) >= PROBES
+    first, obs, success = (np.asarray(x) for x in rollout(physics, goals, jnp.asarray(actions), use_rule))
+    return {"starts": starts, "actions": actions[:PROBES], "probe_obs": obs[:PROBES], "probe_first_obs": first[:PROBES],
+            "success": success[PROBES:], "initial_obs": first, "episode_head": obs[PROBES:, :1]}
