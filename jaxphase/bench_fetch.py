@@ -64,8 +64,13 @@ def bench_backend(task: str, backend: str, batch: int, steps: int, repeats: int)
 
 
 def bench_gymnasium(task: str, steps: int) -> float:
+    import contextlib
+    import io
+
     import gymnasium as gym
-    import gymnasium_robotics
+
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        import gymnasium_robotics  # prints a notice about the Adroit envs on import
 
     gym.register_envs(gymnasium_robotics)
     env = gym.make(TASKS[task].gym_id, max_episode_steps=10**9)

@@ -44,6 +44,8 @@ CASES = [
     ("bool for an int", lambda p: ["train", _write(p, _set("run", "seeds", True))], "run.seeds"),
     ("string for a bool", lambda p: ["train", _write(p, _set("network", "shared", "yes"))], "network.shared"),
     ("missing map file", lambda p: ["train", _write(p, _set("env", "map_file", "/nope/map.json"))], "env.map_file"),
+    ("unknown fetch backend", lambda p: ["train", _write(p, _set("env", "backend", "warp"))], "env.backend"),
+    ("unknown reward form", lambda p: ["train", _write(p, _set("env", "reward_form", "dense"))], "env.reward_form"),
     ("unknown method", lambda p: ["train", _write(p, lambda c: c.update(method="sac"))], "method"),
     ("--set without =", lambda p: ["train", _write(p), "--set", "ppo.gamma"], "key=value"),
     ("--set unknown key", lambda p: ["train", _write(p), "--set", "ppo.gama=0.9"], "unknown key ppo.gama"),

@@ -81,10 +81,15 @@ TASKS = {spec.name: spec for spec in (PICK_AND_PLACE, SLIDE)}
 
 
 def assets_dir() -> str:
-    """gymnasium-robotics' Fetch asset folder in the installed package."""
-    import gymnasium_robotics
+    """gymnasium-robotics' Fetch asset folder in the installed package (found without importing it: its
+    import registers every env and prints a notice)."""
+    import importlib.util
 
-    return os.path.join(os.path.dirname(gymnasium_robotics.__file__), "envs", "assets", "fetch")
+    spec = importlib.util.find_spec("gymnasium_robotics")
+    if spec is None or spec.origin is None:
+        raise ModuleNotFoundError("the Fetch envs build their model from gymnasium-robotics' assets: "
+                                  "pip install gymnasium-robotics==1.4.2")
+    return os.path.join(os.path.dirname(spec.origin), "envs", "assets", "fetch")
 
 
 def _prism_mesh(spec: mujoco.MjSpec, radius: float, half_height: float) -> str:
