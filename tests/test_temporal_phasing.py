@@ -108,8 +108,12 @@ def test_beta_one_reproduces_the_policy_exactly():
     ppo_state = ppo.init(jax.random.PRNGKey(0))
     a = _rollout(tp, state, jax.random.PRNGKey(2))
     b = _rollout(ppo, ppo_state, jax.random.PRNGKey(2))
-    for k in ("obs", "action", "log_prob", "reward", "done"):
-        np.testing.assert_array_equal(np.asarray(a[k]), np.asarray(b[k]), err_msg=k)
+    # Two different compiled programs: XLA may fuse their arithmetic differently (it does once the XLA flag
+    # that envs.fetch sets for MJX is in the process), which moves the last bit of some floats (seen:
+    # 6e-8 on 0.8% of the observations). The same trajectory is what is asserted, to float32 rounding.
+    for k in ("obs", "action", "log_prob", "reward"):
+        np.testing.assert_allclose(np.asarray(a[k]), np.asarray(b[k]), rtol=1e-6, atol=1e-6, err_msg=k)
+    np.testing.assert_array_equal(np.asarray(a["done"]), np.asarray(b["done"]))
     assert np.all(np.asarray(a["demo"]) == 0.0)
 
 
