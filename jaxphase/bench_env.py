@@ -46,6 +46,20 @@ def jax_rollout(env: PyFlags, batch: int, steps: int) -> Callable:
     return jax.jit(run)
 
 
+def time_compiled(fn: Callable, arg, repeats: int) -> tuple[float, float]:
+    """(compile seconds, median run seconds) of jitted `fn(arg)`: compiled apart, one warm-up run."""
+    t0 = time.perf_counter()
+    compiled = fn.lower(arg).compile()
+    compile_s = time.perf_counter() - t0
+    compiled(arg).block_until_ready()  # warm-up
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        compiled(arg).block_until_ready()
+        times.append(time.perf_counter() - t0)
+    return compile_s, statistics.median(times)
+
+
 def bench_pyflags(batches=(1, 256, 4096, 16384), steps: int = 1000, repeats: int = 3,
                   reference_steps: int = 3000, progress: Callable[[str], None] | None = print) -> dict:
     """Measure both implementations; returns the figures (the `--json` object)."""
@@ -54,18 +68,9 @@ def bench_pyflags(batches=(1, 256, 4096, 16384), steps: int = 1000, repeats: int
     rows = []
     for batch in batches:
         keys = jax.random.split(jax.random.PRNGKey(0), batch)
-        fn = jax_rollout(env, batch, steps)
-        t0 = time.perf_counter()
-        compiled = fn.lower(keys).compile()
-        compile_s = time.perf_counter() - t0
-        compiled(keys).block_until_ready()  # warm-up
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            compiled(keys).block_until_ready()
-            times.append(time.perf_counter() - t0)
-        sps = batch * steps / statistics.median(times)
-        rows.append({"batch": batch, "steps_per_s": sps, "compile_s": compile_s, "run_s": statistics.median(times)})
+        compile_s, run_s = time_compiled(jax_rollout(env, batch, steps), keys, repeats)
+        sps = batch * steps / run_s
+        rows.append({"batch": batch, "steps_per_s": sps, "compile_s": compile_s, "run_s": run_s})
         say(f"  jax batch {batch:>6}: {sps:>12,.0f} steps/s (compile {compile_s:.1f} s)")
 
     from envs.pyflags.reference import ReferencePyFlags

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import os
 import platform
-import statistics
 import time
 from typing import Callable
 
@@ -22,6 +21,7 @@ import numpy as np
 from envs.fetch.config import FetchConfig
 from envs.fetch.env import Fetch
 from envs.fetch.model import TASKS
+from jaxphase.bench_env import time_compiled
 
 ACTION_TABLE = 251
 
@@ -49,18 +49,9 @@ def _rollout(env: Fetch, batch: int, steps: int) -> Callable:
 def bench_backend(task: str, backend: str, batch: int, steps: int, repeats: int) -> dict:
     env = Fetch(FetchConfig(task=task, backend=backend, horizon=10**9))
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
-    fn = _rollout(env, batch, steps)
-    t0 = time.perf_counter()
-    compiled = fn.lower(state).compile()
-    compile_s = time.perf_counter() - t0
-    compiled(state).block_until_ready()  # warm-up
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        compiled(state).block_until_ready()
-        times.append(time.perf_counter() - t0)
-    return {"backend": backend, "batch": batch, "steps_per_s": batch * steps / statistics.median(times),
-            "compile_s": compile_s, "run_s": statistics.median(times)}
+    compile_s, run_s = time_compiled(_rollout(env, batch, steps), state, repeats)
+    return {"backend": backend, "batch": batch, "steps_per_s": batch * steps / run_s,
+            "compile_s": compile_s, "run_s": run_s}
 
 
 def bench_gymnasium(task: str, steps: int) -> float:

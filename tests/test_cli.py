@@ -49,3 +49,18 @@ def test_play_prints_score_and_writes_a_video(tmp_path, capsys):
 def test_console_script_runs():
     proc = subprocess.run([sys.executable, "-m", "jaxphase.cli", "play", "--steps", "0"], capture_output=True, text=True)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+
+
+def test_bench_fetch_json_is_one_object_with_the_issue_keys(capsys):
+    import json
+
+    argv = ["bench", "env", "fetch-pick-and-place", "--backends", "mujoco", "--batches", "2", "4", "--steps", "2",
+            "--repeats", "1", "--reference-steps", "20", "--json"]
+    assert main(argv) == 0
+    result = json.loads(capsys.readouterr().out)  # stdout is the JSON alone (no import notices)
+    for key in ("jax_steps_per_s", "mjx_steps_per_s", "mujoco_steps_per_s", "reference_steps_per_s", "ratio",
+                "compile_s"):
+        assert key in result
+    assert [r["batch"] for r in result["rows"]] == [2, 4] and result["mjx_steps_per_s"] is None
+    assert result["jax_steps_per_s"] == max(r["steps_per_s"] for r in result["rows"]) > 0
+    assert result["ratio"] == result["jax_steps_per_s"] / result["reference_steps_per_s"]
