@@ -175,3 +175,14 @@ def test_ppo_trains_on_fetch_with_finite_losses(tmp_path):
             assert np.isfinite(float(row[key])), (key, row[key])
         assert float(row["episodes"]) == 64  # 64 envs x 50 steps: every env finished one episode
         assert 0.0 <= float(row["episode_success"]) <= 1.0
+
+
+def test_mjx_chunked_batching_under_nested_vmap():
+    """MJX's batching rule (lax.map over chunks, padded) gives the flat vmap's result under vmap(vmap(.))."""
+    env = Fetch(FetchConfig(task="pick-and-place", backend="mjx", mjx_chunk=2))  # inner batch 3: two chunks, padded
+    physics, goal = jax.jit(jax.vmap(env.initial_physics))(jax.random.split(jax.random.PRNGKey(0), 6))
+    grid = jax.tree.map(lambda x: x.reshape(2, 3, *x.shape[1:]), physics)
+    nested = jax.jit(jax.vmap(jax.vmap(env.state_from_physics)))(grid, goal.reshape(2, 3, 3))
+    flat = jax.jit(jax.vmap(env.state_from_physics))(physics, goal)
+    np.testing.assert_array_equal(np.asarray(nested.obs).reshape(6, -1), np.asarray(flat.obs))
+    assert np.isfinite(np.asarray(flat.obs)).all() and np.abs(np.asarray(flat.obs)).max() > 0.1
