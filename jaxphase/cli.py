@@ -81,18 +81,31 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--video", type=_video_path, default=None, help="record the first episode")
 
     rep = sub.add_parser("reproduce", help="train the paper's comparisons and write their figure and JSON summary")
-    rep.add_argument("experiment", choices=["pyflags-temporal"],
-                     help="pyflags-temporal: Figures A.2 and A.3 (temporal phasing variants and ablations vs PPO)")
+    rep.add_argument("experiment", choices=["pyflags-temporal", "fetch-reward"],
+                     help="pyflags-temporal: Figures A.2 and A.3 (temporal phasing variants and ablations vs PPO); "
+                          "fetch-reward: Figures A.4 / A.5 (reward phasing V1, V2 vs PPO on the sparse reward)")
+    rep.add_argument("--env", choices=["pick-and-place", "slide"], default="pick-and-place",
+                     help="fetch-reward only: the Fetch task (default pick-and-place)")
     rep.add_argument("--scale", choices=["cpu", "paper", "smoke"], default="cpu",
                      help="cpu: the *_cpu.yaml presets (about an hour on 2 cores); paper: the appendix's settings; "
                           "smoke: seconds, checks the pipeline only")
-    rep.add_argument("--seeds", type=_positive_int, default=4, help="seeds per method, trained as one vmap (default 4)")
+    rep.add_argument("--seeds", type=_positive_int, default=None,
+                     help="seeds per method, trained as one vmap (default 4 for pyflags-temporal, 2 for fetch-reward)")
     rep.add_argument("--out", default=None, help="run directory (default runs/reproduce-<experiment>-<scale>)")
     rep.add_argument("--results", default=None, help="where the figure and JSON go (default: --out)")
     rep.add_argument("--resume", action="store_true", help="continue the methods' runs from their checkpoints")
     rep.add_argument("--eval-episodes", type=_positive_int, default=None,
-                     help="episodes per seed for the final policy (default 256; the demonstrator gets 4x)")
+                     help="pyflags-temporal: episodes per seed for the final policy (default 256; the demonstrator "
+                          "gets 4x); fetch-reward: the rule player's episodes (default 512)")
     rep.add_argument("--quiet", action="store_true", help="no progress output")
+
+    demos = sub.add_parser("demos", help="collect reward phasing's demonstrations (the rule player) into an .npz")
+    demos.add_argument("config", help="a preset with the env and reward.demo_* settings, e.g. "
+                                      "configs/fetch_pick_and_place/reward.yaml")
+    demos.add_argument("--out", required=True, help="the .npz to write (then: --set reward.demo_file=<it>)")
+    demos.add_argument("--episodes", type=_positive_int, default=None, help="default: reward.demo_episodes")
+    demos.add_argument("--seed", type=_seed, default=0)
+    demos.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
 
     bench = sub.add_parser("bench", help="speed benchmarks (ours and the alternative side by side)")
     bench_sub = bench.add_subparsers(dest="bench", required=True, parser_class=_Parser)
@@ -133,6 +146,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _eval(args)
     if args.command == "reproduce":
         return _reproduce(args)
+    if args.command == "demos":
+        return _demos(args)
     if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-"):
         from jaxphase.bench_fetch import bench_fetch, format_table as fetch_table
 
@@ -200,14 +215,46 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demos(args: argparse.Namespace) -> int:
+    import jax
+
+    from jaxphase.config import ConfigError, load_config
+    from jaxphase.envs_registry import make_env
+    from jaxphase.reward.demonstrations import collect, save
+
+    if not args.out.endswith(".npz"):
+        return _fail(f"--out {args.out!r}: the file name must end in .npz")
+    try:
+        cfg = load_config(args.config, args.overrides)
+    except ConfigError as err:
+        return _fail(str(err))
+    env, spec = make_env(cfg.env)
+    episodes = args.episodes or cfg.reward.demo_episodes
+    try:
+        d = collect(env, spec, cfg.env.name, episodes, env.horizon, jax.random.PRNGKey(args.seed),
+                    cfg.reward.demo_noise, cfg.reward.demo_jitter)
+    except ConfigError as err:
+        return _fail(str(err))
+    path = save(d, args.out)
+    print(f"{path}: {episodes} episodes, {d.size:,} transitions of {cfg.env.name} (demo_noise {cfg.reward.demo_noise}); "
+          f"per-step success {d.success.mean():.3f}, mean reward {d.reward.mean():.3f}")
+    return 0
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from jaxphase.config import ConfigError
     from jaxphase.driver import TrainingDiverged
     from jaxphase.reproduce import format_summary, reproduce_pyflags_temporal
 
     try:
-        rep = reproduce_pyflags_temporal(args.scale, args.seeds, args.out, args.results, args.resume,
+        if args.experiment == "fetch-reward":
+            from jaxphase.reproduce_reward import format_summary, reproduce_fetch_reward
+
+            rep = reproduce_fetch_reward(args.env, args.scale, args.seeds or 2, args.out, args.results, args.resume,
                                          args.eval_episodes, show_progress=not args.quiet)
+        else:
+            rep = reproduce_pyflags_temporal(args.scale, args.seeds or 4, args.out, args.results, args.resume,
+                                             args.eval_episodes, show_progress=not args.quiet)
     except ConfigError as err:
         return _fail(str(err))
     except TrainingDiverged as err:

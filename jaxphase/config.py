@@ -20,9 +20,12 @@ ENV_NAMES = ("pyflags", "pyflags-reach", "fetch-pick-and-place", "fetch-slide")
 FETCH_BACKENDS = ("auto", "mujoco", "mjx")  # as envs.fetch.config.BACKENDS (not imported: it loads mujoco)
 FETCH_REWARD_FORMS = ("gymnasium", "paper")
 ACTIVATIONS = ("tanh", "relu")
-METHODS = ("ppo", "temporal")
+METHODS = ("ppo", "temporal", "reward")
 MIXINGS = ("step", "block", "prefix")  # temporal phasing V1, V2, V3
 SCHEDULES = ("dynamic", "fixed")
+REWARD_VARIANTS = ("constant", "random")  # reward phasing V1, V2
+DISCRIMINATORS = ("airl", "gail")
+DEMONSTRATOR_ENVS = ("pyflags", "fetch-pick-and-place", "fetch-slide")  # the envs with a rule demonstrator
 
 
 class ConfigError(ValueError):
@@ -164,6 +167,55 @@ class TemporalConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class RewardConfig:
+    """Reward phasing (`method: reward`); see docs/reward_phasing.md and ../shared/spec/phasing.md.
+
+    The dense reward r_IRL of a discriminator (AIRL, state-only, or GAIL) trained against `demo_episodes`
+    episodes of the rule demonstrator is blended into the target reward with weight w = 1 - beta
+    ("constant", V1) or given at full weight with probability w ("random", V2). beta grows by `alpha` every
+    `update_every` PPO updates (iterations); from `late_beta` on (when `late_phase`), alpha, the learning
+    rate and the entropy coefficient take their `late_*` values. At beta = 1 the discriminator stops training.
+    `demo_file`: demonstrations saved by `jaxphase demos` ("" = collect them when training starts).
+    """
+
+    variant: str = "constant"
+    discriminator: str = "airl"
+    disc_hidden: tuple[int, ...] = (128, 128)
+    disc_learning_rate: float = 3e-4
+    disc_epochs: int = 1
+    disc_minibatches: int = 4
+    demo_episodes: int = 50
+    demo_file: str = ""
+    demo_noise: float = 0.0
+    demo_jitter: float = 0.0
+    alpha: float = 0.015
+    update_every: int = 200
+    late_phase: bool = True
+    late_beta: float = 0.75
+    late_alpha: float = 0.001
+    late_learning_rate: float = 7e-5
+    late_ent_coef: float = 0.001
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        variant=(lambda v: v in REWARD_VARIANTS, f"one of {', '.join(REWARD_VARIANTS)}"),
+        discriminator=(lambda v: v in DISCRIMINATORS, f"one of {', '.join(DISCRIMINATORS)}"),
+        disc_hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
+        disc_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
+        disc_epochs=(_positive, "an integer >= 1"),
+        disc_minibatches=(_positive, "an integer >= 1 dividing num_envs x unroll_length"),
+        demo_episodes=(_positive, "an integer >= 1"),
+        demo_noise=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1] (0: the rule player itself)"),
+        demo_jitter=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+        alpha=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1]"),
+        update_every=(_positive, "an integer >= 1 (PPO updates)"),
+        late_beta=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+        late_alpha=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1]"),
+        late_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
+        late_ent_coef=(lambda v: v >= 0.0, "a number >= 0"),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
 class RunConfig:
     """Seeds, logging and checkpoint cadence."""
 
@@ -193,6 +245,7 @@ class TrainConfig:
     network: NetworkConfig = NetworkConfig()
     ppo: PPOConfig = PPOConfig()
     temporal: TemporalConfig = TemporalConfig()
+    reward: RewardConfig = RewardConfig()
     run: RunConfig = RunConfig()
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(method=(lambda v: v in METHODS, f"one of {', '.join(METHODS)}"))
@@ -265,6 +318,15 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
                           f"temporal.w_r_max] = [{t.w_r_min}, {t.w_r_max}]")
     if cfg.method == "temporal" and cfg.env.name != "pyflags":
         raise ConfigError(f"method=temporal needs env.name=pyflags (the env with a demonstrator), got {cfg.env.name!r}")
+    if cfg.method == "reward" and cfg.env.name not in DEMONSTRATOR_ENVS:
+        raise ConfigError(f"method=reward needs an env with a rule demonstrator (env.name one of "
+                          f"{', '.join(DEMONSTRATOR_ENVS)}), got {cfg.env.name!r}")
+    if cfg.method == "reward" and cfg.ppo.batch_size % cfg.reward.disc_minibatches:
+        raise ConfigError(f"reward.disc_minibatches={cfg.reward.disc_minibatches} must divide num_envs x "
+                          f"unroll_length = {cfg.ppo.batch_size}")
+    if cfg.method == "reward" and cfg.reward.demo_file and not Path(cfg.reward.demo_file).is_file():
+        raise ConfigError(f"reward.demo_file={cfg.reward.demo_file!r}: no such file (write one with `jaxphase demos`, "
+                          f"or leave it empty to collect the demonstrations when training starts)")
     if cfg.env.map_file != "default" and not Path(cfg.env.map_file).is_file():
         raise ConfigError(f"env.map_file={cfg.env.map_file!r}: no such file (or use 'default')")
     return cfg

@@ -40,7 +40,9 @@ class RunResult:
 
 
 def _summary_key(cfg: TrainConfig) -> str:
-    return "episode_success" if cfg.env.name == "pyflags-reach" or cfg.env.name.startswith("fetch-") else "episode_score"
+    if cfg.env.name.startswith("fetch-"):
+        return "step_success"  # the paper's Fetch score: the share of steps at the goal
+    return "episode_success" if cfg.env.name == "pyflags-reach" else "episode_score"
 
 
 def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_progress: bool = True) -> RunResult:
@@ -56,7 +58,11 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
             raise ConfigError(f"--resume: the config differs from the one in {stored}; resume with the same config")
     stored.write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
 
-    trainer = make_train(cfg)
+    trainer = make_train(cfg, demonstrations=run_demonstrations(cfg, out) if resume else None)
+    if trainer.demonstrations is not None and not (out / "demonstrations.npz").exists():
+        from jaxphase.reward.demonstrations import save
+
+        save(trainer.demonstrations, out / "demonstrations.npz")  # what the discriminator was trained against
     keys = jax.random.split(jax.random.PRNGKey(cfg.run.seed), cfg.run.seeds)
     state = jax.jit(trainer.init_seeds)(keys)
     chunk = jax.jit(jax.vmap(trainer.chunk))
@@ -113,17 +119,27 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
 
         demo = demonstrator_score(cfg, episodes=16 * cfg.run.eval_episodes)[0]
     plot = learning_curve(metrics, out / "learning_curve.png", key, title,
-                          secondary="beta" if cfg.method == "temporal" else None,
+                          secondary="beta" if cfg.method in ("temporal", "reward") else None,
                           reference=None if demo is None else (demo, f"demonstrator ({demo:+.2f})"))
     result = RunResult(out, int(metrics["iteration"].max()), int(metrics["env_steps"].max()),
                        latest_finished(metrics, "episode_return"), latest_finished(metrics, "episode_score"),
                        latest_finished(metrics, "episode_success"), plot, sps,
                        {k: latest_finished_per_seed(metrics, k) for k in ("episode_return", "episode_score", "episode_success")
-                        + (("beta",) if cfg.method == "temporal" else ())},
+                        + (("beta",) if cfg.method in ("temporal", "reward") else ())},
                        demo)
     (out / "summary.json").write_text(json.dumps({k: str(v) if isinstance(v, Path) else v
                                                   for k, v in dataclasses.asdict(result).items()}, indent=1))
     return result
+
+
+def run_demonstrations(cfg: TrainConfig, out: Path):
+    """The demonstrations a reward-phasing run in `out` trained against (None: not such a run, or none saved)."""
+    path = Path(out) / "demonstrations.npz"
+    if cfg.method != "reward" or not path.is_file():
+        return None
+    from jaxphase.reward.demonstrations import load
+
+    return load(path, cfg.env.name)
 
 
 def latest_finished_per_seed(metrics: dict, key: str) -> list[float]:
@@ -141,7 +157,7 @@ def latest_finished(metrics: dict, key: str) -> float:
 
 
 def _label(key: str) -> str:
-    return {"episode_success": "success rate", "episode_score": "game score"}.get(key, key)
+    return {"episode_success": "success rate", "episode_score": "game score", "step_success": "per-step success"}.get(key, key)
 
 
 def _nanmean(x) -> float:

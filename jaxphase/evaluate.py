@@ -81,7 +81,9 @@ def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | Non
         cfg = config_from_dict(yaml.safe_load(cfg_path.read_text()))
     except ConfigError as err:
         raise EvalError(f"{cfg_path}: {err}") from None
-    trainer = make_train(cfg)
+    from jaxphase.driver import run_demonstrations
+
+    trainer = make_train(cfg, demonstrations=run_demonstrations(cfg, run))
     like = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
     restored = Checkpoints(run / "checkpoints").restore_latest(like)
     if restored is None:

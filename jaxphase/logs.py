@@ -10,7 +10,9 @@ import numpy as np
 
 COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", "episode_success", "episodes",
            "loss", "pg_loss", "v_loss", "entropy", "approx_kl", "grad_norm", "beta", "w_r", "window_score",
-           "phase_episodes", "rl_fraction", "is_loss", "wall_s")
+           "phase_episodes", "rl_fraction", "is_loss", "step_success", "target_reward", "w", "dense_reward",
+           "blended_reward", "disc_loss", "disc_acc_policy", "disc_acc_demo", "disc_active", "learning_rate",
+           "ent_coef", "wall_s")
 
 
 class RunLog:
@@ -46,7 +48,8 @@ class RunLog:
                 self._csv.writerow({"iteration": it, "env_steps": it * batch, "seed": s, "wall_s": round(wall_s, 3),
                                     **row})
             for k in ("episode_return", "episode_score", "episode_success", "loss", "entropy", "approx_kl", "beta",
-                      "w_r", "rl_fraction", "is_loss"):
+                      "w_r", "rl_fraction", "is_loss", "step_success", "dense_reward", "disc_loss", "disc_acc_policy",
+                      "disc_acc_demo", "learning_rate"):
                 if k not in metrics:
                     continue
                 v = np.nanmean(metrics[k][:, j]) if not np.all(np.isnan(metrics[k][:, j])) else math.nan
@@ -62,4 +65,5 @@ class RunLog:
 
 def read_metrics(path: Path) -> dict[str, np.ndarray]:
     rows = list(csv.DictReader(Path(path).open()))
-    return {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in COLUMNS if rows}
+    # Columns a run of an older version did not write read as NaN.
+    return {k: np.array([float(r[k]) if r.get(k) not in ("", None) else np.nan for r in rows]) for k in COLUMNS if rows}

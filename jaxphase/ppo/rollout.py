@@ -34,7 +34,8 @@ def policy_behaviour(policy_fn: Callable, spec: ActionSpec) -> Callable:
     return act
 
 
-def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unroll_length: int, gamma: float):
+def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unroll_length: int, gamma: float,
+                 store_next_obs: bool = False):
     """Returns rollout(model, env_state, episodes, behaviour, key)
     -> (env_state, episodes, behaviour, transitions, finished).
 
@@ -47,6 +48,10 @@ def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unrol
     `env` is the raw env wrapped in Brax's EpisodeWrapper (time limit) but not auto-reset: this rollout
     resets finished envs itself so it can read the final observation and bootstrap time-outs
     (reward + gamma * V(final obs)).
+
+    With `store_next_obs` each transition also keeps `next_obs` (the observation after the step, before any
+    reset) and `terminal` (done and not a time-out), which a discriminator of (s, s') needs.
+    `finished["step_success"]` is the env's per-step success metric (0 where it has none).
     """
     v_step = jax.vmap(env.step)
     v_reset = jax.vmap(env.reset)
@@ -71,7 +76,8 @@ def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unrol
         zero = jnp.zeros_like(done)
         score = episodes.score + metrics.get("blue_captures", zero) - metrics.get("red_captures", zero)
         success = jnp.maximum(episodes.success, metrics.get("success", jnp.zeros_like(done)))
-        finished = {"done": done, "return": ret, "score": score, "success": success}
+        finished = {"done": done, "return": ret, "score": score, "success": success,
+                    "step_success": metrics.get("success", zero)}
         keep = 1.0 - done
         episodes = EpisodeStats(ret * keep, score * keep, success * keep)
 
@@ -80,7 +86,10 @@ def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unrol
             lambda: select_reset(done, v_reset(jax.random.split(k_reset, num_envs)), nxt),
             lambda: nxt,
         )
-        transition = {"obs": obs, "action": action, "log_prob": log_prob, "reward": reward, "done": done, **extras}
+        transition = {"obs": obs, "action": action, "log_prob": log_prob, "reward": reward, "done": done,
+                      "env_reward": nxt.reward, **extras}
+        if store_next_obs:
+            transition.update(next_obs=nxt.obs, terminal=done * (1.0 - truncation))
         return (model, env_state, episodes, behaviour), (transition, finished)
 
     def rollout(model, env_state, episodes, behaviour, key):

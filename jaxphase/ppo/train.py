@@ -42,6 +42,7 @@ class Trainer:
     env: Any
     action_spec: Any
     algorithm: Algorithm
+    demonstrations: Any = None  # reward phasing: the `Demonstrations` its discriminator trains against
 
 
 def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
@@ -50,7 +51,18 @@ def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
     return optax.chain(optax.clip_by_global_norm(cfg.ppo.max_grad_norm), adam)
 
 
-def make_train(cfg: TrainConfig) -> Trainer:
+def with_learning_rate(opt_state, learning_rate: jax.Array):
+    """`make_optimizer`'s state with its injected learning rate replaced (takes effect at the next update)."""
+    clip_state, adam_state = opt_state
+    hyper = dict(adam_state.hyperparams)
+    hyper["learning_rate"] = jnp.asarray(learning_rate, jnp.asarray(hyper["learning_rate"]).dtype)
+    return (clip_state, adam_state._replace(hyperparams=hyper))
+
+
+def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
+    """The pure functions of `cfg`. Reward phasing (`method: reward`) trains against `demonstrations`:
+    given here, else read from `reward.demo_file`, else collected now from the env's rule demonstrator
+    (`reward.demo_episodes` episodes, key from `run.seed`)."""
     p = cfg.ppo
     raw_env, spec = make_env(cfg.env)
     env = brax_training.EpisodeWrapper(raw_env, episode_length=cfg.env.horizon, action_repeat=1)
@@ -65,8 +77,10 @@ def make_train(cfg: TrainConfig) -> Trainer:
     apply = lambda model, obs: _net(model, obs)
     policy = lambda model, obs: _net(model, obs, ActorCritic.policy)
     value = lambda model, obs: _net(model, obs, ActorCritic.value)
-    algo = make_algorithm(cfg, raw_env, policy, spec)
-    rollout = make_rollout(env, algo.behaviour, value, p.num_envs, p.unroll_length, p.gamma)
+    if cfg.method == "reward" and demonstrations is None:
+        demonstrations = demonstrations_for(cfg, raw_env, spec)
+    algo = make_algorithm(cfg, raw_env, policy, spec, demonstrations)
+    rollout = make_rollout(env, algo.behaviour, value, p.num_envs, p.unroll_length, p.gamma, algo.needs_next_obs)
     batch = p.batch_size
     minibatch = batch // p.num_minibatches
 
@@ -78,7 +92,8 @@ def make_train(cfg: TrainConfig) -> Trainer:
         return TrainState(params=params, opt_state=optimizer.init(params), env_state=env_state,
                           episodes=EpisodeStats(zeros, zeros, zeros), rng=k_run,
                           iteration=jnp.zeros((), jnp.int32), env_steps=jnp.zeros((), jnp.int32),
-                          obs_stats=RunningStats.create(raw_env.observation_size), schedule=algo.init_schedule())
+                          obs_stats=RunningStats.create(raw_env.observation_size),
+                          schedule=algo.init_schedule(jax.random.fold_in(key, 7)))
 
     def update_minibatch(carry, mb):
         params, opt_state, stats, schedule = carry
@@ -99,10 +114,20 @@ def make_train(cfg: TrainConfig) -> Trainer:
 
     def iteration(state: TrainState) -> tuple[TrainState, dict]:
         rng, k_roll, k_upd = jax.random.split(state.rng, 3)
+        # The hooks' keys: apart from the three above and from everything drawn from them.
+        k_relabel, k_post = jax.random.split(jax.random.fold_in(state.rng, 3))
         model = (state.params, state.obs_stats)
         env_state, episodes, schedule, tr, finished = rollout(model, state.env_state, state.episodes,
                                                               state.schedule, k_roll)
         schedule, schedule_metrics = algo.update_schedule(schedule, finished)
+        if algo.relabel is not None:  # the discriminator's reward, with the stats it was trained with
+            tr, relabel_metrics = algo.relabel(schedule, tr, model, k_relabel)
+            schedule_metrics = {**schedule_metrics, **relabel_metrics}
+        opt_state = state.opt_state
+        if algo.hyperparameters is not None:
+            hyper = algo.hyperparameters(schedule)
+            opt_state = with_learning_rate(opt_state, hyper["learning_rate"])
+            schedule_metrics = {**schedule_metrics, **hyper}
         values = value(model, tr["obs"])  # the critic once over the whole rollout: (T, N)
         last_value = value(model, env_state.obs)
         # As in Brax: statistics updated with this rollout before the SGD passes.
@@ -112,9 +137,12 @@ def make_train(cfg: TrainConfig) -> Trainer:
                 "target": target, **{k: tr[k] for k in algo.data_keys}}
         data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
         (params, opt_state, _, _, _), losses = jax.lax.scan(
-            update_epoch, (state.params, state.opt_state, stats, schedule, data),
+            update_epoch, (state.params, opt_state, stats, schedule, data),
             jax.random.split(k_upd, p.update_epochs)
         )
+        if algo.post_update is not None:
+            schedule, post_metrics = algo.post_update(schedule, tr, (params, stats), k_post)
+            schedule_metrics = {**schedule_metrics, **post_metrics}
         done = finished["done"]
         n = done.sum()
         mean_done = lambda x: jnp.where(n > 0, (x * done).sum() / jnp.maximum(n, 1.0), jnp.nan)
@@ -122,6 +150,8 @@ def make_train(cfg: TrainConfig) -> Trainer:
             "episode_return": mean_done(finished["return"]),
             "episode_score": mean_done(finished["score"]),
             "episode_success": mean_done(finished["success"]),
+            "step_success": finished["step_success"].mean(),  # per-step success of this rollout (Fetch's score)
+            "target_reward": tr["env_reward"].mean(),  # the env's own reward (no dense term, no bootstrap)
             "episodes": n,
             **{k: v.mean() for k, v in losses.items()},
             **schedule_metrics,
@@ -144,4 +174,16 @@ def make_train(cfg: TrainConfig) -> Trainer:
         n_chunks = -(-cfg.iterations // cfg.run.chunk_iterations)
         return jax.lax.scan(lambda s, _: iteration(s), state, None, length=n_chunks * cfg.run.chunk_iterations)
 
-    return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec, algo)
+    return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec, algo, demonstrations)
+
+
+def demonstrations_for(cfg: TrainConfig, raw_env: Any, spec: Any):
+    """Reward phasing's demonstrations: `reward.demo_file` (checked against the env) or freshly collected."""
+    from jaxphase.reward import demonstrations as demos
+
+    r = cfg.reward
+    if r.demo_file:
+        return demos.load(r.demo_file, cfg.env.name, raw_env.observation_size, spec.size)
+    key = jax.random.fold_in(jax.random.PRNGKey(cfg.run.seed), 0xDE70)
+    return demos.collect(raw_env, spec, cfg.env.name, r.demo_episodes, raw_env.horizon, key, r.demo_noise,
+                         r.demo_jitter)

@@ -39,7 +39,7 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
     jacobian = log_half_width(spec)
     demonstrator = jax.vmap(lambda s, k: raw_env.demonstrator(s, k, t.demo_noise, t.demo_jitter))
 
-    def init_schedule() -> TemporalState:
+    def init_schedule(key: jax.Array) -> TemporalState:
         return TemporalState(phase.init_phase(t, p.num_envs), jnp.zeros((p.num_envs,), bool))
 
     def behaviour(model, env_state, schedule: TemporalState, key):

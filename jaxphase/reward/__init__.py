@@ -1,0 +1,1 @@
+"""Reward phasing: demonstrations, the AIRL/GAIL discriminator, the dense-to-sparse schedule."""

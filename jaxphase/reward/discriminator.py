@@ -1,0 +1,80 @@
+"""The inverse-RL discriminator of reward phasing: AIRL (state-only, the default) or GAIL.
+
+AIRL: f(s, s') = g(s) + gamma (1 - terminal) h(s') - h(s) with g, h ReLU MLPs, and the discriminator's
+logit is f - log pi(a|s), so D = sigmoid(f - log pi). GAIL: the logit is an MLP of (s, a). Both give the
+dense reward r_IRL = -log(1 - D) = softplus(logit), and are trained with the logistic loss
+-E_policy[log(1 - D)] - E_demo[log D] = E_policy[softplus(l)] + E_demo[softplus(-l)].
+"""
+
+from __future__ import annotations
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import optax
+
+
+class _MLP(nn.Module):
+    hidden: tuple[int, ...]
+
+    @nn.compact
+    def __call__(self, x: jax.Array) -> jax.Array:
+        for width in self.hidden:
+            x = nn.relu(nn.Dense(width)(x))
+        return nn.Dense(1)(x)[..., 0]
+
+
+class Discriminator(nn.Module):
+    """`__call__(batch, log_pi) -> logit`; batch has obs, action, next_obs, terminal (leading axes any)."""
+
+    kind: str = "airl"
+    hidden: tuple[int, ...] = (128, 128)
+    gamma: float = 0.99
+
+    def setup(self) -> None:
+        if self.kind == "airl":
+            self.g = _MLP(self.hidden)
+            self.h = _MLP(self.hidden)
+        elif self.kind == "gail":
+            self.d = _MLP(self.hidden)
+        else:
+            raise ValueError(f"reward.discriminator={self.kind!r}: allowed airl, gail")
+
+    def shaping(self, obs: jax.Array, next_obs: jax.Array, terminal: jax.Array) -> jax.Array:
+        """AIRL's f(s, s')."""
+        return self.g(obs) + self.gamma * (1.0 - terminal) * self.h(next_obs) - self.h(obs)
+
+    def __call__(self, batch: dict, log_pi: jax.Array) -> jax.Array:
+        if self.kind == "airl":
+            return self.shaping(batch["obs"], batch["next_obs"], batch["terminal"]) - log_pi
+        return self.d(jnp.concatenate([batch["obs"], batch["action"]], axis=-1))
+
+
+def dense_reward(logit: jax.Array) -> jax.Array:
+    """r_IRL = -log(1 - sigmoid(logit)) = softplus(logit)."""
+    return jax.nn.softplus(logit)
+
+
+def loss(logit_policy: jax.Array, logit_demo: jax.Array) -> jax.Array:
+    """-E_policy[log(1 - D)] - E_demo[log D], D = sigmoid(logit)."""
+    return jnp.mean(jax.nn.softplus(logit_policy)) + jnp.mean(jax.nn.softplus(-logit_demo))
+
+
+def accuracy(logit_policy: jax.Array, logit_demo: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Shares classified right: policy transitions with D < 1/2, demo transitions with D > 1/2."""
+    return jnp.mean(logit_policy < 0.0), jnp.mean(logit_demo > 0.0)
+
+
+def update(disc: Discriminator, optimizer: optax.GradientTransformation, params, opt_state,
+           policy: dict, demo: dict) -> tuple[object, object, dict]:
+    """One gradient step on a policy minibatch and a demo minibatch (each: the batch fields + `log_pi`)."""
+
+    def objective(prm):
+        lp = disc.apply(prm, policy, policy["log_pi"])
+        ld = disc.apply(prm, demo, demo["log_pi"])
+        acc_p, acc_d = accuracy(lp, ld)
+        return loss(lp, ld), {"disc_acc_policy": acc_p, "disc_acc_demo": acc_d}
+
+    (value, metrics), grads = jax.value_and_grad(objective, has_aux=True)(params)
+    updates, opt_state = optimizer.update(grads, opt_state, params)
+    return optax.apply_updates(params, updates), opt_state, {"disc_loss": value, **metrics}

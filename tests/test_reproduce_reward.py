@@ -1,0 +1,101 @@
+"""The reward-phasing presets, `jaxphase demos`, and `jaxphase reproduce fetch-reward` at its smoke scale."""
+
+from __future__ import annotations
+
+import json
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+
+from jaxphase.cli import main
+from jaxphase.config import config_to_dict, load_config
+from jaxphase.logs import read_metrics
+from jaxphase.reproduce_reward import METHODS, preset, reproduce_fetch_reward
+
+
+def _flat(tree, prefix=""):
+    out = {}
+    for k, v in tree.items():
+        out.update(_flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
+    return out
+
+
+def _diff(a, b):
+    fa, fb = _flat(config_to_dict(a)), _flat(config_to_dict(b))
+    return {k: fb[k] for k in fa if fa[k] != fb[k]}
+
+
+@pytest.mark.parametrize("task", ["pick-and-place", "slide"])
+def test_presets_hold_the_papers_values_and_differ_only_where_they_say(task):
+    v1 = load_config(preset(task, "RP V1", "paper"))
+    p, r = v1.ppo, v1.reward
+    # Table A.2 (P&P & FS row), Table A.3, appendix A.2's late phase, the spec's 200 updates per advance.
+    assert v1.network.hidden == (256, 256, 256) and v1.network.activation == "tanh"
+    assert (p.gamma, p.gae_lambda, p.learning_rate, p.clip_eps, p.ent_coef, p.batch_size) == \
+        (0.98, 0.95, 3e-4, 0.2, 0.005, 1024)
+    assert (r.alpha, r.demo_episodes, r.disc_hidden, r.disc_learning_rate, r.discriminator) == \
+        (0.015, 50, (128, 128), 3e-4, "airl")
+    assert (r.update_every, r.late_beta, r.late_alpha, r.late_learning_rate, r.late_ent_coef) == \
+        (200, 0.75, 0.001, 7e-5, 0.001)
+    assert v1.env.reward_form == "paper" and v1.env.horizon == 50
+    for scale in ("paper", "cpu"):
+        base = load_config(preset(task, "RP V1", scale))
+        assert _diff(base, load_config(preset(task, "RP V2", scale))) == {"reward.variant": "random"}
+        ppo = load_config(preset(task, "PPO", scale))
+        changed = _diff(base, ppo)
+        assert changed.pop("method") == "ppo"
+        assert all(k.startswith("reward.") for k in changed)  # PPO's settings are the V1 preset's
+    cpu = _diff(v1, load_config(preset(task, "RP V1", "cpu")))
+    assert set(cpu) == {"ppo.total_steps", "reward.alpha", "reward.update_every", "reward.late_alpha", "run.seeds",
+                        "run.chunk_iterations", "run.checkpoint_every"}
+
+
+def test_pyflags_reward_presets_hold_table_a2():
+    cfg = load_config("configs/pyflags/reward.yaml")
+    assert cfg.method == "reward" and cfg.network.hidden == (512, 512)
+    assert (cfg.ppo.gamma, cfg.ppo.gae_lambda, cfg.ppo.learning_rate, cfg.ppo.clip_eps, cfg.ppo.batch_size) == \
+        (0.99, 0.95, 3e-4, 0.2, 20480)
+    assert cfg.reward.alpha == 0.05 and cfg.reward.demo_episodes == 50 and not cfg.reward.late_phase
+    assert _diff(cfg, load_config("configs/pyflags/reward_v2.yaml")) == {"reward.variant": "random"}
+    assert _diff(load_config("configs/pyflags/reward_cpu.yaml"),
+                 load_config("configs/pyflags/reward_v2_cpu.yaml")) == {"reward.variant": "random"}
+
+
+def test_demos_command_writes_a_file_that_training_checks(tmp_path, capsys):
+    out = tmp_path / "pick.npz"
+    code = main(["demos", "configs/fetch_pick_and_place/reward_cpu.yaml", "--out", str(out), "--episodes", "2"])
+    assert code == 0 and out.is_file()
+    assert "2 episodes, 100 transitions of fetch-pick-and-place" in capsys.readouterr().out
+    # A file of another env: one line naming the mismatch, exit code 2.
+    code = main(["train", "configs/fetch_slide/reward_cpu.yaml", "--out", str(tmp_path / "run"), "--quiet",
+                 "--set", f"reward.demo_file={out}"])
+    err = capsys.readouterr().err
+    assert code == 2 and "recorded on env 'fetch-pick-and-place', but env.name is 'fetch-slide'" in err
+    assert "Traceback" not in err
+    assert main(["demos", "configs/fetch_slide/reward_cpu.yaml", "--out", str(tmp_path / "x.txt")]) == 2
+    assert main(["demos", "configs/fetch_slide/reward_cpu.yaml", "--out", str(tmp_path / "x.npz"),
+                 "--set", "reward.variant=linear"]) == 2
+    assert "reward.variant='linear' is out of range" in capsys.readouterr().err
+
+
+def test_reproduce_fetch_reward_smoke_writes_figure_json_and_phases_to_beta_one(tmp_path):
+    rep = reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs", results=tmp_path,
+                                 show_progress=False)
+    s = json.loads(rep.json.read_text())
+    assert set(s["methods"]) == set(METHODS) == {"RP V1", "RP V2", "PPO"}
+    for m, r in s["methods"].items():
+        assert 0.0 <= r["final_success"] <= 1.0 and len(r["final_success_per_seed"]) == 2
+        assert r["final_beta"] == 1.0  # smoke: beta reaches 1 within the run; PPO counts as 1
+        metrics = read_metrics(tmp_path / "runs" / METHODS[m] / "metrics.csv")
+        assert np.all(np.isfinite(metrics["loss"]))
+        if m != "PPO":
+            assert np.isfinite(metrics["dense_reward"]).all() and np.nanmax(metrics["disc_acc_demo"]) <= 1.0
+            assert (tmp_path / "runs" / METHODS[m] / "demonstrations.npz").is_file()
+    assert 0.25 < s["demonstrator_success"] < 0.5  # the rule player: about 0.36 per step (spec)
+    assert s["command"].startswith("jaxphase reproduce fetch-reward --env pick-and-place")
+    img = imageio.imread(rep.figure)
+    assert img.ndim == 3 and img.shape[0] > 400
+    with pytest.raises(Exception, match="already holds runs"):
+        reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs", results=tmp_path,
+                               show_progress=False)
