@@ -63,6 +63,25 @@ def demonstrator_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> 
             "final_success": float(per_episode[:, -1].mean()), "episodes": episodes}
 
 
+def idle_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> float:
+    """Per-step success of the policy that never moves (zero actions) on the same protocol: the floor that
+    episodes whose goal already lies within 5 cm of the object give without any skill."""
+    import jax.numpy as jnp
+
+    from jaxphase.envs_registry import make_env
+
+    env, spec = make_env(cfg.env)
+
+    def episode(k):
+        def step(s, _):
+            nxt = env.step(s, jnp.zeros((spec.size,)))
+            return nxt, nxt.metrics["success"]
+
+        return jax.lax.scan(step, env.reset(k), None, length=env.horizon)[1]
+
+    return float(np.mean(jax.jit(jax.vmap(episode))(jax.random.split(jax.random.PRNGKey(seed), episodes))))
+
+
 def step_curves(metrics: dict) -> list[dict]:
     """Per seed, ordered by iteration: env steps, per-step success, beta (1 for plain PPO: no phasing)."""
     out = []
@@ -102,7 +121,7 @@ def smooth(x: np.ndarray, k: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
-def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str) -> Path:
+def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, idle: float | None = None) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -122,6 +141,8 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str) ->
         ent = np.array([c["entropy"][:n] for c in cs])
         ex.plot(steps, ent.mean(0), color=colours.get(m), label=m)
     ax.axhline(demo, color="k", ls="--", lw=1, label=f"rule player ({demo:.3f})")
+    if idle is not None:
+        ax.axhline(idle, color="k", ls=":", lw=1, label=f"zero actions ({idle:.3f})")
     ax.set_ylabel(f"per-step success (trailing mean)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
@@ -168,7 +189,8 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
             f"seeds -> {run}")
         t0 = time.perf_counter()
         result = run_training(cfg, run, resume=resume and (run / "checkpoints").is_dir(), show_progress=show_progress)
-        curves[m] = step_curves(read_metrics(run / "metrics.csv"))
+        metrics = read_metrics(run / "metrics.csv")
+        curves[m] = step_curves(metrics)
         finals = [final_window(c) for c in curves[m]]
         methods[m] = {
             "final_success": float(np.mean(finals)), "final_success_per_seed": finals,
@@ -180,14 +202,18 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
             "peak_success": float(np.mean([np.max(smooth(c["success"], max(1, len(c["success"]) // 30)))
                                            for c in curves[m]])),
             "env_steps_per_seed": result.env_steps, "wall_s": round(time.perf_counter() - t0, 1),
+            # from the log: the training's own wall time, also when this call only resumed a finished run
+            "train_wall_s": round(float(np.nanmax(metrics["wall_s"])), 1),
             "paper_final_success": PAPER[task].get(m),
             "preset": str(preset(task, m, scale).relative_to(CONFIGS.parent)),
         }
         say(f"    final per-step success {methods[m]['final_success']:.3f} (last 10% of updates), final beta "
-            f"{methods[m]['final_beta']:.2f}, {methods[m]['wall_s']:.0f} s")
+            f"{methods[m]['final_beta']:.2f}, trained in {methods[m]['train_wall_s']:.0f} s")
     demo = demonstrator_success(configs["RP V1"], demo_episodes)
     say(f"rule player on the same protocol: per-step success {demo['step_success']:.3f} +- "
         f"{demo['step_success_se']:.3f}, final-step success {demo['final_success']:.3f} ({demo_episodes} episodes)")
+    idle = idle_success(configs["RP V1"], demo_episodes)
+    say(f"zero actions on the same protocol: per-step success {idle:.3f}")
     v1 = configs["RP V1"]
     summary = {
         "command": f"jaxphase reproduce fetch-reward --env {task} --scale {scale} --seeds {seeds}",
@@ -195,7 +221,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         "backend": v1.env.backend, "reward_form": v1.env.reward_form,
         "demonstrator_success": demo["step_success"], "demonstrator_success_se": demo["step_success_se"],
         "demonstrator_final_success": demo["final_success"], "demonstrator_episodes": demo_episodes,
-        "paper_demonstrator_success": PAPER[task]["demonstrator"],
+        "paper_demonstrator_success": PAPER[task]["demonstrator"], "idle_success": idle,
         "methods": methods, "wall_s": round(time.perf_counter() - start, 1),
         "machine": f"{platform.machine()}, {jax.device_count()} {jax.devices()[0].platform} device(s), "
                    f"{_cores()} cores, jax {jax.__version__}",
@@ -204,24 +230,26 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                              "goal) over each seed's last 10% of PPO updates, then the mean over seeds",
             "peak_success": "the highest trailing mean (1/30 of the run) of per-step success, mean over seeds",
             "final_beta": "beta at the end of training (1 = the sparse task alone; plain PPO counts as 1)",
+            "idle_success": "per-step success of zero actions (nothing moves) over demonstrator_episodes episodes",
             "demonstrator_success": "per-step success of the rule player (demo_noise of the V1 preset) over "
                                     "demonstrator_episodes episodes of the same env and horizon",
         },
     }
     stem = f"fetch-reward-{task}" + ("-smoke" if scale == "smoke" else "")
     fig = figure(curves, demo["step_success"], results / f"{stem}.png",
-                 f"Fetch{'PickAndPlace' if task == 'pick-and-place' else 'Slide'} reward phasing, {scale} scale")
+                 f"Fetch{'PickAndPlace' if task == 'pick-and-place' else 'Slide'} reward phasing, {scale} scale", idle)
     path = results / f"{stem}.json"
     path.write_text(json.dumps(summary, indent=1))
     return Reproduction(summary, fig, path)
 
 
 def format_summary(summary: dict) -> str:
-    lines = [f"{'method':<8} {'final success':>14} {'peak':>7} {'final beta':>11} {'paper':>7} {'wall s':>8}"]
+    lines = [f"{'method':<8} {'final success':>14} {'peak':>7} {'final beta':>11} {'paper':>7} {'train s':>8}"]
     for m, r in summary["methods"].items():
         paper = f"{r['paper_final_success']:.3f}" if r["paper_final_success"] is not None else "-"
         lines.append(f"{m:<8} {r['final_success']:>14.3f} {r['peak_success']:>7.3f} {r['final_beta']:>11.2f} "
-                     f"{paper:>7} {r['wall_s']:>8.0f}")
+                     f"{paper:>7} {r['train_wall_s']:>8.0f}")
     lines.append(f"{'rule':<8} {summary['demonstrator_success']:>14.3f} {'':>7} {'':>11} "
                  f"{summary['paper_demonstrator_success']:>7.3f}")
+    lines.append(f"{'zero act':<8} {summary['idle_success']:>14.3f}")
     return "\n".join(lines)
