@@ -165,6 +165,15 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, bi
 
 
 # --- the command ----------------------------------------------------------------------------------------
+def refuse_existing_runs(out: Path, run_names) -> None:
+    """A ConfigError if any of the reproduction's runs under `out` already has checkpoints (use --resume)."""
+    for name in run_names:
+        ckpts = out / name / "checkpoints"
+        if ckpts.is_dir() and any(ckpts.iterdir()):
+            raise ConfigError(f"--out {out} already holds runs of this reproduction ({name}/): add --resume "
+                              f"to continue them, or choose another --out")
+
+
 @dataclasses.dataclass
 class Reproduction:
     summary: dict
@@ -185,11 +194,7 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
     configs = {m: method_config(m, scale, seeds) for m in METHODS}  # every preset checked before any training
     if not resume:  # fail now, not after an hour of training the methods before it
-        for m in METHODS:
-            ckpts = out / METHODS[m] / "checkpoints"
-            if ckpts.is_dir() and any(ckpts.iterdir()):
-                raise ConfigError(f"--out {out} already holds runs of this reproduction ({METHODS[m]}/): add --resume "
-                                  f"to continue them, or choose another --out")
+        refuse_existing_runs(out, METHODS.values())
     start = time.perf_counter()
     curves, methods = {}, {}
     for i, (m, cfg) in enumerate(configs.items()):

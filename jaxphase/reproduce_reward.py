@@ -21,7 +21,7 @@ import numpy as np
 
 from jaxphase.config import ConfigError, TrainConfig, load_config
 from jaxphase.logs import read_metrics
-from jaxphase.reproduce import Reproduction, _cores
+from jaxphase.reproduce import Reproduction, _cores, refuse_existing_runs
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 TASKS = ("pick-and-place", "slide")
@@ -176,11 +176,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
     configs = {m: method_config(task, m, scale, seeds) for m in METHODS}  # every preset checked first
     if not resume:
-        for m in METHODS:
-            ckpts = out / METHODS[m] / "checkpoints"
-            if ckpts.is_dir() and any(ckpts.iterdir()):
-                raise ConfigError(f"--out {out} already holds runs of this reproduction ({METHODS[m]}/): add --resume "
-                                  f"to continue them, or choose another --out")
+        refuse_existing_runs(out, METHODS.values())
     start = time.perf_counter()
     curves, methods = {}, {}
     for i, (m, cfg) in enumerate(configs.items()):
