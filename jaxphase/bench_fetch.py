@@ -47,7 +47,9 @@ def _rollout(env: Fetch, batch: int, steps: int) -> Callable:
 
 
 def bench_backend(task: str, backend: str, batch: int, steps: int, repeats: int) -> dict:
-    env = Fetch(FetchConfig(task=task, backend=backend, horizon=10**9))
+    """backend: "mujoco", "mjx" or "mjx-plain" (plain `mjx.step`, without C's equality term)."""
+    plain = backend == "mjx-plain"
+    env = Fetch(FetchConfig(task=task, backend="mjx" if plain else backend, horizon=10**9, mjx_c_equality=not plain))
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
     compile_s, run_s = time_compiled(_rollout(env, batch, steps), state, repeats)
     return {"backend": backend, "batch": batch, "steps_per_s": batch * steps / run_s,

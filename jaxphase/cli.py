@@ -119,8 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="timed runs per batch after a warm-up; the median is kept (default 3, fetch 2)")
     env.add_argument("--reference-steps", type=_positive_int, default=None,
                      help="steps of the reference env (default 3000 for pyflags, 2000 for fetch)")
-    env.add_argument("--backends", nargs="+", choices=["mujoco", "mjx"], default=["mujoco", "mjx"],
-                     help="fetch only: physics backends to measure")
+    env.add_argument("--backends", nargs="+", choices=["mujoco", "mjx", "mjx-plain"], default=["mujoco", "mjx"],
+                     help="fetch only: physics backends to measure (mjx-plain: plain mjx.step, without "
+                          "MuJoCo C's equality term)")
     env.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ppo = bench_sub.add_parser("ppo", help="PPO steps/s and return: ours vs Brax's PPO vs SB3 (if installed)")
     ppo.add_argument("--steps", type=_positive_int, default=204_800, help="training budget per trainer")

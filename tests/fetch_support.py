@@ -93,7 +93,8 @@ def probe_actions(task: str, seed: int = 0) -> np.ndarray:
 def probe_start_states(task: str, seed: int = 0) -> tuple[dict, ...]:
     """PROBES gymnasium states: a reset, a few random actions (so the arm moves: non-zero velocities), then
     the object put back at rest out of the gripper's way (far -y corner), and gymnasium's observation there
-    (after mj_forward, i.e. the kinematics of the current qpos, as after a reset)."""
+    (after mj_forward, i.e. the kinematics of the current qpos, as after a reset). Slide's blocked gripper
+    starts on the table, so it is first lifted by two upward steps: the probes start without any contact."""
     g = gym_env(task)
     rng = np.random.default_rng(seed)
     out = []
@@ -101,6 +102,8 @@ def probe_start_states(task: str, seed: int = 0) -> tuple[dict, ...]:
     dof = g.model.jnt_dofadr[mujoco.mj_name2id(g.model, mujoco.mjtObj.mjOBJ_JOINT, "object0:joint")]
     for i in range(PROBES):
         g.reset(seed=seed + i)
+        for _ in range(2 if TASKS[task].block_gripper else 0):
+            g.step(np.array([0.0, 0.0, 1.0, 0.0]))
         for _ in range(i % 4):
             g.step(rng.uniform(-1, 1, 4) * np.array([1, 1, 0.3, 1]))
         g.data.qpos[adr:adr + 7] = np.r_[g.initial_gripper_xpos[:2] + np.array([0.1, -0.25]), g.height_offset, 1, 0, 0, 0]

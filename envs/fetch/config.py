@@ -14,7 +14,9 @@ REWARD_FORMS = ("gymnasium", "paper")
 class FetchConfig:
     """task: "pick-and-place" | "slide"; backend: "auto" (MuJoCo C on CPU, MJX on an accelerator), "mujoco"
     or "mjx"; reward_form: "gymnasium" (-1/0) or "paper" (0/1); horizon: steps per episode (gymnasium: 50);
-    mjx_chunk: envs per MJX chunk under vmap; threads: MuJoCo C threads (0 = one per core)."""
+    mjx_chunk: envs per MJX chunk under vmap; threads: MuJoCo C threads (0 = one per core);
+    mjx_c_equality: MJX steps with MuJoCo C's equality reference acceleration (`envs.fetch.mjx_step`, the
+    default); False runs plain `mjx.step`, which drifts from C by mm (kept for comparison and benchmarks)."""
 
     task: str = "pick-and-place"
     backend: str = "auto"
@@ -22,6 +24,7 @@ class FetchConfig:
     horizon: int = 50
     mjx_chunk: int = 64
     threads: int = 0
+    mjx_c_equality: bool = True
 
     def __post_init__(self):
         if self.task not in TASKS:
@@ -33,5 +36,7 @@ class FetchConfig:
         for name in ("horizon", "mjx_chunk"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"fetch {name}={getattr(self, name)!r}: must be an integer >= 1")
+        if not isinstance(self.mjx_c_equality, bool):
+            raise ValueError(f"fetch mjx_c_equality={self.mjx_c_equality!r}: allowed values are [True, False]")
         if int(self.threads) < 0:
             raise ValueError(f"fetch threads={self.threads!r}: must be >= 0 (0 = one per core)")

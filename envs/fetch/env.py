@@ -101,7 +101,8 @@ class Fetch(Env):
             from envs.fetch import xla_flags
 
             xla_flags.warn_if_missing()
-            self.physics = MjxPhysics(self.model, self.task.n_substeps, self.task.block_gripper, config.mjx_chunk)
+            self.physics = MjxPhysics(self.model, self.task.n_substeps, self.task.block_gripper, config.mjx_chunk,
+                                      c_equality=config.mjx_c_equality)
         else:
             self.physics = MujocoPhysics(self.model, self.task.n_substeps, self.task.block_gripper,
                                          config.threads or None)

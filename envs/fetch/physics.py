@@ -12,7 +12,9 @@ Both step the simplified model (`envs.fetch.model`) and exchange only small arra
 
 `MjxPhysics` runs MJX inside the traced program; under `vmap` it splits the batch into chunks of
 `chunk` envs run one after another by `lax.map` (a plain vmap at batch 256 does not compile in reasonable
-time on XLA:CPU, see ../shared/spec/fetch.md). `MujocoPhysics` steps MuJoCo C from inside `jit` through
+time on XLA:CPU, see ../shared/spec/fetch.md); each substep is `envs.fetch.mjx_step.step`, MJX with the
+equality constraints' reference acceleration of MuJoCo C 3.11, so both backends step the same dynamics.
+`MujocoPhysics` steps MuJoCo C from inside `jit` through
 `jax.pure_callback` (batched with `vmap_method="broadcast_all"`), on a persistent pool of one thread per
 core, each with its own `MjData` (MuJoCo releases the GIL while it steps).
 """
@@ -210,11 +212,15 @@ class MjxPhysics:
 
     name = "mjx"
 
-    def __init__(self, model: mujoco.MjModel, n_substeps: int, block_gripper: bool, chunk: int = 64):
+    def __init__(self, model: mujoco.MjModel, n_substeps: int, block_gripper: bool, chunk: int = 64,
+                 c_equality: bool = True):
         with contextlib.redirect_stdout(io.StringIO()):  # "Failed to import warp" on CPU
             from mujoco import mjx
             from mujoco.mjx._src import support
+        from envs.fetch import mjx_step
         self._mjx, self._support = mjx, support
+        # MuJoCo C's equality rows (see envs/fetch/mjx_step.py); False gives plain mjx.step, for comparison
+        self._substep = mjx_step.make_step(model) if c_equality else mjx.step
         self.model = model
         self.n_substeps = n_substeps
         self.block_gripper = block_gripper
@@ -244,7 +250,7 @@ class MjxPhysics:
 
     def _step_one(self, state: PhysicsState, mocap_pos, mocap_quat, ctrl):
         d = self._data(state).replace(mocap_pos=mocap_pos[None], mocap_quat=mocap_quat[None], ctrl=ctrl)
-        d = jax.lax.fori_loop(0, self.n_substeps, lambda _, d: self._mjx.step(self.mx, d), d)
+        d = jax.lax.fori_loop(0, self.n_substeps, lambda _, d: self._substep(self.mx, d), d)
         if self.block_gripper:
             d = d.replace(qpos=d.qpos.at[self.idx.finger_qpos].set(0.0))
             d = self._mjx.forward(self.mx, d)
