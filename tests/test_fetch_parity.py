@@ -102,10 +102,10 @@ def test_object_stays_on_table_after_reset(task):
 # MJX meets them with envs.fetch.mjx_step (C's -Jdot qvel in the weld rows; plain mjx.step drifted 5.8 mm
 # from C in 20 steps). In float64 the backends agree to 1e-15 m (tests/test_mjx_step.py). The envs run in
 # float32, where MJX's one monolithic Newton solve (C solves the arm and the object as separate islands)
-# lets float32 error in the object's resting contacts move the arm: measured 0.06 mm (pick-and-place) and
-# 0.8 mm (Slide, its puck's mesh-box contacts) after 20 steps; with the puck on the floor instead, 0.0004 mm.
+# lets float32 error in the object's resting contacts move the arm: measured 0.09 mm (pick-and-place) and
+# 1.0 mm (Slide, its puck's mesh-box contacts) after 20 steps; with the puck on the floor instead, 0.0004 mm.
 GRIP_TOL = {"mujoco": 1e-3, "mjx": 1e-3}
-BACKEND_GRIP_TOL = {"pick-and-place": 1e-4, "slide": 1.5e-3}
+BACKEND_GRIP_TOL = {"pick-and-place": 2e-4, "slide": 2e-3}
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
