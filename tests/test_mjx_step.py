@@ -38,8 +38,10 @@ def _moving_c_state(model: mujoco.MjModel, seed: int) -> mujoco.MjData:
 def test_mujoco_c_reference_acceleration_has_the_velocity_product_term():
     """What envs.fetch.mjx_step adds: C's efc_aref = -B vel - K imp pos - Jdot qvel on the weld rows
     (Jdot qvel by central differences of efc_J along qvel); plain MJX computes the first two terms only."""
+    from mujoco import mjx
+
     model = build_model(TASK)
-    rows = int(mjx_step.efc_rows(model))
+    rows = mjx_step.efc_rows(model)
     assert rows == 6  # the one mocap weld
     assert mjx_step.WeldChains.applies(model)
     chains = mjx_step.WeldChains(model)
@@ -58,6 +60,9 @@ def test_mujoco_c_reference_acceleration_has_the_velocity_product_term():
             r = lambda eps: chains.residual(q, mp, mq, v, eps)  # noqa: E731
             dr = lambda eps: jax.jvp(r, (eps,), (1.0,))[1]  # noqa: E731
             np.testing.assert_allclose(np.asarray(jax.jvp(dr, (0.0,), (1.0,))[1]), jdot_qvel, rtol=0, atol=1e-6)
+            if seed == 0:  # the general path (jvp through MJX's full kinematics), used for other equalities
+                general = mjx_step.equality_velocity_product(mjx.put_model(model), mjx.put_data(model, c), chains=None)
+                np.testing.assert_allclose(np.asarray(general), jdot_qvel, rtol=0, atol=1e-6)
 
 
 def _weld_jacobian(model: mujoco.MjModel, c: mujoco.MjData, eps: float) -> np.ndarray:

@@ -16,7 +16,7 @@ on the joint-limit and contact rows.
 for the connect and weld rows. For a weld between two bodies whose chains to the world have only hinge
 and slide joints (the Fetch mocap weld), the row is the derivative of the weld residual r(q), so along the
 straight path q + eps qvel, Jdot qvel = d^2 r / d eps^2 at 0: two nested `jax.jvp`s of a forward
-kinematics of just those chains (a `lax.scan` over the gripper chain's 13 joints). Any other equality
+kinematics of just those chains (a `lax.scan` over the gripper chain's 11 joints). Any other equality
 falls back to a `jax.jvp` of MJX's own row Jacobian along q (+) eps qvel through MJX's full kinematics
 (exact as well, but it doubled the step's compile time: 88 s against 37 s at batch 64; the chain scan
 costs about +11 s of compile and -8% steps/s, docs/benchmarks.md). With it MJX follows MuJoCo C to 1e-15 m over 20
@@ -71,6 +71,8 @@ class WeldChains:
 
     @staticmethod
     def applies(model: mujoco.MjModel) -> bool:
+        """True when every equality is a body-body weld and every joint on the way to the world is a hinge
+        or slide (mocap bodies pose themselves): then the chain path is exact."""
         if model.neq == 0 or any(int(t) != int(EqType.WELD) for t in model.eq_type):
             return False
         if any(int(t) != int(mujoco.mjtObj.mjOBJ_BODY) for t in model.eq_objtype):
@@ -224,7 +226,7 @@ def step(mx, d, chains: WeldChains | None = None):
     return forward.euler(mx, d)
 
 
-def efc_rows(model: mujoco.MjModel) -> np.ndarray:
-    """Number of connect + weld rows (3 and 6 each), for tests and checks."""
+def efc_rows(model: mujoco.MjModel) -> int:
+    """Number of connect + weld rows (3 and 6 each): the rows `step` corrects, first in efc order."""
     types = [int(t) for t in model.eq_type]
-    return np.int64(3 * types.count(int(EqType.CONNECT)) + 6 * types.count(int(EqType.WELD)))
+    return 3 * types.count(int(EqType.CONNECT)) + 6 * types.count(int(EqType.WELD))
