@@ -4,6 +4,9 @@ One workload for all sides: every env takes actions from a fixed table of random
 and step), the observation is computed and consumed. Ours: `jit(vmap(step))` inside a `lax.scan`, per
 backend and batch, compile time measured apart; gymnasium-robotics: its own env stepped in a Python loop
 (one process, one core, as users run it).
+
+MJX backends: "mjx" splits the batch over all local JAX devices (the CLI splits the CPU into one device per
+core, `--cpu-devices`), "mjx-1dev" runs it on one device, "mjx-plain" is "mjx" with plain `mjx.step`.
 """
 
 from __future__ import annotations
@@ -46,10 +49,18 @@ def _rollout(env: Fetch, batch: int, steps: int) -> Callable:
     return jax.jit(run)
 
 
+MJX_VARIANTS = {"mjx": {}, "mjx-1dev": {"mjx_devices": 1}, "mjx-plain": {"mjx_c_equality": False}}
+BACKENDS = ("mujoco", *MJX_VARIANTS)
+
+
 def bench_backend(task: str, backend: str, batch: int, steps: int, repeats: int) -> dict:
-    """backend: "mujoco", "mjx" or "mjx-plain" (plain `mjx.step`, without C's equality term)."""
-    plain = backend == "mjx-plain"
-    env = Fetch(FetchConfig(task=task, backend="mjx" if plain else backend, horizon=10**9, mjx_c_equality=not plain))
+    """backend: "mujoco" or one of MJX_VARIANTS ("mjx" on all local devices, "mjx-1dev" on one, "mjx-plain":
+    plain `mjx.step`, without C's equality term)."""
+    if backend in MJX_VARIANTS:
+        cfg = FetchConfig(task=task, backend="mjx", horizon=10**9, **MJX_VARIANTS[backend])
+    else:
+        cfg = FetchConfig(task=task, backend=backend, horizon=10**9)
+    env = Fetch(cfg)
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
     compile_s, run_s = time_compiled(_rollout(env, batch, steps), state, repeats)
     return {"backend": backend, "batch": batch, "steps_per_s": batch * steps / run_s,
@@ -75,7 +86,7 @@ def bench_gymnasium(task: str, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def bench_fetch(task: str, backends=("mujoco", "mjx"), batches=(64, 256, 1024), steps: int = 20,
+def bench_fetch(task: str, backends=("mujoco", "mjx", "mjx-1dev"), batches=(64, 256, 1024), steps: int = 20,
                 repeats: int = 2, reference_steps: int = 2000, progress: Callable[[str], None] | None = print) -> dict:
     """Measure each backend at each batch and gymnasium-robotics; returns the `--json` object."""
     say = progress or (lambda _msg: None)
@@ -84,7 +95,7 @@ def bench_fetch(task: str, backends=("mujoco", "mjx"), batches=(64, 256, 1024), 
         for batch in batches:
             row = bench_backend(task, backend, batch, steps, repeats)
             rows.append(row)
-            say(f"  {backend:>6} batch {batch:>5}: {row['steps_per_s']:>9,.0f} steps/s (compile {row['compile_s']:.1f} s)")
+            say(f"  {backend:>9} batch {batch:>5}: {row['steps_per_s']:>9,.0f} steps/s (compile {row['compile_s']:.1f} s)")
     ref = bench_gymnasium(task, reference_steps)
     say(f"  gymnasium-robotics {TASKS[task].gym_id} (Python loop): {ref:,.0f} steps/s")
 
@@ -100,22 +111,28 @@ def bench_fetch(task: str, backends=("mujoco", "mjx"), batches=(64, 256, 1024), 
         "machine": f"{platform.machine()}, {jax.device_count()} x {jax.devices()[0].platform}, {os.cpu_count()} cores, "
                    f"jax {jax.__version__}, XLA_FLAGS={os.environ.get('XLA_FLAGS', '')!r}",
     }
-    for name in ("mjx", "mujoco"):
+    for name in BACKENDS:
         b = best(name)
-        result[f"{name}_steps_per_s"] = b["steps_per_s"] if b else None
-        result[f"{name}_compile_s"] = b["compile_s"] if b else None
-        result[f"{name}_ratio"] = b["steps_per_s"] / ref if b else None
+        key = name.replace("-", "_")
+        result[f"{key}_steps_per_s"] = b["steps_per_s"] if b else None
+        result[f"{key}_compile_s"] = b["compile_s"] if b else None
+        result[f"{key}_ratio"] = b["steps_per_s"] / ref if b else None
+    result["mjx_devices"] = jax.local_device_count()
     return result
 
 
 def format_table(result: dict) -> str:
     lines = [f"Fetch {result['task']} env steps/s ({result['machine']}; lax.scan of {result['scan_steps']} steps, "
-             "one step = 20 x 0.002 s)", f"{'backend':>8} {'batch':>6} {'steps/s':>10} {'compile s':>10} {'x gym':>7}"]
+             "one step = 20 x 0.002 s)", f"{'backend':>9} {'batch':>6} {'steps/s':>10} {'compile s':>10} {'x gym':>7}"]
     ref = result["reference_steps_per_s"]
     for r in result["rows"]:
-        lines.append(f"{r['backend']:>8} {r['batch']:>6} {r['steps_per_s']:>10,.0f} {r['compile_s']:>10.1f} "
+        lines.append(f"{r['backend']:>9} {r['batch']:>6} {r['steps_per_s']:>10,.0f} {r['compile_s']:>10.1f} "
                      f"{r['steps_per_s'] / ref:>7.2f}")
-    lines.append(f"{'gym':>8} {1:>6} {ref:>10,.0f} {'-':>10} {1.0:>7.2f}")
+    lines.append(f"{'gym':>9} {1:>6} {ref:>10,.0f} {'-':>10} {1.0:>7.2f}")
     lines.append(f"best: {result['best_backend']} at batch {result['best_batch']}, {result['ratio']:.2f}x "
                  "gymnasium-robotics' single-process rate")
+    if result.get("mjx_steps_per_s") and result.get("mjx_1dev_steps_per_s"):
+        lines.append(f"mjx on {result['mjx_devices']} devices vs one: {result['mjx_steps_per_s']:,.0f} vs "
+                     f"{result['mjx_1dev_steps_per_s']:,.0f} steps/s (best batch each), "
+                     f"x{result['mjx_steps_per_s'] / result['mjx_1dev_steps_per_s']:.2f}")
     return "\n".join(lines)

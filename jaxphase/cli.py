@@ -119,9 +119,14 @@ def build_parser() -> argparse.ArgumentParser:
                      help="timed runs per batch after a warm-up; the median is kept (default 3, fetch 2)")
     env.add_argument("--reference-steps", type=_positive_int, default=None,
                      help="steps of the reference env (default 3000 for pyflags, 2000 for fetch)")
-    env.add_argument("--backends", nargs="+", choices=["mujoco", "mjx", "mjx-plain"], default=["mujoco", "mjx"],
-                     help="fetch only: physics backends to measure (mjx-plain: plain mjx.step, without "
-                          "MuJoCo C's equality term)")
+    env.add_argument("--backends", nargs="+", choices=["mujoco", "mjx", "mjx-1dev", "mjx-plain"],
+                     default=["mujoco", "mjx", "mjx-1dev"],
+                     help="fetch only: physics backends to measure (mjx: the batch split over all local JAX "
+                          "devices, on CPU the --cpu-devices; mjx-1dev: on one device; mjx-plain: plain "
+                          "mjx.step, without MuJoCo C's equality term)")
+    env.add_argument("--cpu-devices", type=_positive_int, default=None,
+                     help="fetch MJX on CPU: JAX devices the CPU is split into (default: JAXPHASE_CPU_DEVICES, "
+                          "else one per core; 1 = unsplit)")
     env.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ppo = bench_sub.add_parser("ppo", help="PPO steps/s and return: ours vs Brax's PPO vs SB3 (if installed)")
     ppo.add_argument("--steps", type=_positive_int, default=204_800, help="training budget per trainer")
@@ -130,6 +135,31 @@ def build_parser() -> argparse.ArgumentParser:
     ppo.add_argument("--hidden", type=_positive_int, nargs="+", default=[64, 64])
     ppo.add_argument("--json", action="store_true")
     return parser
+
+
+def _split_cpu_for_mjx(requested: int | None) -> None:
+    """One JAX device per core for the MJX bench (`--cpu-devices`, else JAXPHASE_CPU_DEVICES, else the cores
+    this process may use), set before `envs.fetch` starts JAX; a note on stderr when it cannot be applied."""
+    import os
+
+    if requested is not None or "JAXPHASE_CPU_DEVICES" not in os.environ:
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+        os.environ["JAXPHASE_CPU_DEVICES"] = str(requested or cores)
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            import envs.fetch  # noqa: F401  (applies JAXPHASE_CPU_DEVICES if JAX has not started)
+        except ValueError as e:  # a bad JAXPHASE_CPU_DEVICES
+            print(f"jaxphase bench env: error: {e}", file=sys.stderr)
+            sys.exit(2)
+        from envs.fetch import xla_flags
+
+        applied = xla_flags.request_cpu_devices(int(os.environ["JAXPHASE_CPU_DEVICES"]), "--cpu-devices")
+    if not applied or any("JAXPHASE_CPU_DEVICES" in str(w.message) for w in caught):
+        print(f"note: could not split the CPU into {os.environ['JAXPHASE_CPU_DEVICES']} JAX devices (XLA_FLAGS "
+              "sets another count, or JAX started already); MJX runs on the devices there are", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -150,6 +180,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "demos":
         return _demos(args)
     if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-"):
+        if any(b.startswith("mjx") for b in args.backends):
+            _split_cpu_for_mjx(args.cpu_devices)
         from jaxphase.bench_fetch import bench_fetch, format_table as fetch_table
 
         result = bench_fetch(args.domain.removeprefix("fetch-"), tuple(args.backends), tuple(args.batches or (64, 256, 1024)),

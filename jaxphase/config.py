@@ -23,6 +23,9 @@ ACTIVATIONS = ("tanh", "relu")
 METHODS = ("ppo", "temporal", "reward")
 MIXINGS = ("step", "block", "prefix")  # temporal phasing V1, V2, V3
 SCHEDULES = ("dynamic", "fixed")
+# the IS term's w_r log Z: maximised as in guided policy search (loss - w_r log Z), or the spec's literal + w_r log Z
+LOG_Z_SIGN = {"maximise": -1.0, "minimise": 1.0}  # the sign of w_r log Z in the loss
+LOG_Z_SIGNS = tuple(LOG_Z_SIGN)
 REWARD_VARIANTS = ("constant", "random")  # reward phasing V1, V2
 DISCRIMINATORS = ("airl", "gail")
 DEMONSTRATOR_ENVS = ("pyflags", "fetch-pick-and-place", "fetch-slide")  # the envs with a rule demonstrator
@@ -133,6 +136,9 @@ class TemporalConfig:
     ("block", V2) or for an episode prefix of beta x horizon steps ("prefix", V3).
     schedule: "dynamic" (after every `window` finished episodes, beta += alpha if their mean game score is
     >= threshold) or "fixed" (beta += alpha every `fixed_interval` episodes).
+    log_z: the regulariser w_r log Z of the IS term is "maximise"d (the loss has - w_r log Z: guided policy
+    search's objective, which keeps the policy's mass on the demonstrator's actions) or "minimise"d (the
+    spec's literal + w_r log Z, kept as an ablation); docs/temporal_phasing.md says why the first is default.
     """
 
     mixing: str = "step"
@@ -149,6 +155,7 @@ class TemporalConfig:
     w_r_init: float = 1e-3
     w_r_min: float = 1e-6
     w_r_max: float = 1e-2
+    log_z: str = "maximise"
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         mixing=(lambda v: v in MIXINGS, f"one of {', '.join(MIXINGS)}"),
@@ -163,6 +170,7 @@ class TemporalConfig:
         w_r_init=(_positive, "a number > 0"),
         w_r_min=(_positive, "a number > 0"),
         w_r_max=(_positive, "a number > 0"),
+        log_z=(lambda v: v in LOG_Z_SIGNS, f"one of {', '.join(LOG_Z_SIGNS)}"),
     )
 
 

@@ -10,9 +10,9 @@ import numpy as np
 
 COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", "episode_success", "episodes",
            "loss", "pg_loss", "v_loss", "entropy", "approx_kl", "grad_norm", "beta", "w_r", "window_score",
-           "phase_episodes", "rl_fraction", "is_loss", "step_success", "target_reward", "w", "dense_reward",
-           "blended_reward", "disc_loss", "disc_acc_policy", "disc_acc_demo", "disc_active", "learning_rate",
-           "ent_coef", "wall_s")
+           "phase_episodes", "rl_fraction", "is_loss", "demo_log_rho", "step_success", "target_reward", "w",
+           "dense_reward", "blended_reward", "disc_loss", "disc_acc_policy", "disc_acc_demo", "disc_active",
+           "learning_rate", "ent_coef", "wall_s")
 
 
 class RunLog:
@@ -48,8 +48,8 @@ class RunLog:
                 self._csv.writerow({"iteration": it, "env_steps": it * batch, "seed": s, "wall_s": round(wall_s, 3),
                                     **row})
             for k in ("episode_return", "episode_score", "episode_success", "loss", "entropy", "approx_kl", "beta",
-                      "w_r", "rl_fraction", "is_loss", "step_success", "dense_reward", "disc_loss", "disc_acc_policy",
-                      "disc_acc_demo", "learning_rate"):
+                      "w_r", "rl_fraction", "is_loss", "demo_log_rho", "step_success", "dense_reward", "disc_loss",
+                      "disc_acc_policy", "disc_acc_demo", "learning_rate"):
                 if k not in metrics:
                     continue
                 v = np.nanmean(metrics[k][:, j]) if not np.all(np.isnan(metrics[k][:, j])) else math.nan

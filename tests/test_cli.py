@@ -21,6 +21,8 @@ BAD_CALLS = [
     (["play", "--frame-skip", "0"], "--frame-skip"),
     (["bench", "env", "atari"], "domain"),
     (["bench", "env", "pyflags", "--batches", "0"], "--batches"),
+    (["bench", "env", "fetch-slide", "--cpu-devices", "0"], "--cpu-devices"),
+    (["bench", "env", "fetch-slide", "--backends", "mjx-2dev"], "--backends"),
     (["bench"], "bench"),
     (["fly"], "command"),
 ]

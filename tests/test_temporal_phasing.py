@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from envs.pyflags.env import brax_training
-from jaxphase.config import TemporalConfig, config_from_dict
+from jaxphase.config import LOG_Z_SIGN, TemporalConfig, config_from_dict
 from jaxphase.ppo.losses import ppo_loss
 from jaxphase.ppo.rollout import make_rollout
 from jaxphase.ppo.train import make_train
@@ -180,7 +180,7 @@ def _apply(params, obs):
     return params["means"], params["log_std"], params["logits"], params["value"]
 
 
-def _numpy_loss(params, batch, clip, vf, ent_coef, w_r):
+def _numpy_loss(params, batch, clip, vf, ent_coef, w_r, log_z_sign=-1.0):
     m, ls, lg, v = params["means"], params["log_std"], params["logits"], params["value"]
     u, b = batch["action"][:, :2], batch["action"][:, 2:]
     std = np.exp(ls)
@@ -195,21 +195,37 @@ def _numpy_loss(params, batch, clip, vf, ent_coef, w_r):
     term = np.maximum(-adv * rho, -adv * c)
     l_rl = np.sum((1 - d) * term) / np.sum(1 - d)
     z = np.sum(d * np.maximum(rho, c))
-    l_is = np.sum(d * term) / z + w_r * np.log(z)
+    l_is = np.sum(d * term) / z + log_z_sign * w_r * np.log(z)
     l_v = 0.5 * np.mean((v - batch["target"]) ** 2)
     h = np.mean(np.sum(ls + 0.5 * np.log(2 * np.pi * np.e), -1) + np.sum(-p * np.log(p) - (1 - p) * np.log(1 - p), -1))
     return l_rl + l_is + vf * l_v - ent_coef * h, l_rl, l_is
 
 
-def test_is_loss_equals_the_formula_computed_in_numpy():
+@pytest.mark.parametrize("log_z_sign", [-1.0, 1.0], ids=["maximise-log-z", "minimise-log-z"])
+def test_is_loss_equals_the_formula_computed_in_numpy(log_z_sign):
     params, batch = _batch(np.random.default_rng(0), 64, 0.6)
     with jax.enable_x64(True):
         jp, jb = jax.tree.map(jnp.asarray, (params, batch))
-        loss, metrics = temporal_loss(jp, _apply, jb, 0.3, 0.5, 0.005, jnp.float64(1e-3), True, True)
-    expect, l_rl, l_is = _numpy_loss(params, batch, 0.3, 0.5, 0.005, 1e-3)
+        loss, metrics = temporal_loss(jp, _apply, jb, 0.3, 0.5, 0.005, jnp.float64(1e-2), True, True, log_z_sign)
+    expect, l_rl, l_is = _numpy_loss(params, batch, 0.3, 0.5, 0.005, 1e-2, log_z_sign)
     np.testing.assert_allclose(float(loss), expect, rtol=1e-10)
     np.testing.assert_allclose(float(metrics["pg_loss"]), l_rl, rtol=1e-10)
     np.testing.assert_allclose(float(metrics["is_loss"]), l_is, rtol=1e-10)
+
+
+@pytest.mark.parametrize("log_z, direction", [("maximise", 1.0), ("minimise", -1.0)])
+def test_the_regulariser_pulls_the_policy_toward_the_demonstrator_actions_when_maximised(log_z, direction):
+    """With zero advantages only w_r log Z moves the policy: gradient descent on the default loss raises
+    the policy's log-probability of the demonstrator's actions (guided policy search's regulariser); the
+    spec's literal sign lowers it."""
+    params, batch = _batch(np.random.default_rng(3), 64, 0.5)
+    batch["advantage"][:] = 0.0
+    sign = LOG_Z_SIGN[TemporalConfig(log_z=log_z).log_z]  # what temporal_algorithm passes to the loss
+    jp, jb = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), (params, batch))
+    loss = lambda p: temporal_loss(p, _apply, jb, 0.3, 0.5, 0.0, jnp.float32(1e-2), True, True, sign)
+    stepped = jax.tree.map(lambda p, g: p - 1.0 * g, jp, jax.grad(lambda p: loss(p)[0])(jp))
+    before, after = loss(jp)[1]["demo_log_rho"], loss(stepped)[1]["demo_log_rho"]
+    assert direction * float(after - before) > 1e-4, (float(before), float(after))
 
 
 def test_without_demonstrator_steps_it_is_the_ppo_loss():

@@ -57,6 +57,7 @@ CASES = [
     ("demonstrator without noise", lambda p: ["train", _write(p, _temporal(demo_noise=0.0))], "temporal.demo_noise"),
     ("unknown schedule", lambda p: ["train", _write(p, _temporal(schedule="linear"))], "temporal.schedule"),
     ("w_r_init outside its bounds", lambda p: ["train", _write(p, _temporal(w_r_init=0.5))], "temporal.w_r_init"),
+    ("unknown log_z sign", lambda p: ["train", _write(p, _temporal(log_z="plus"))], "temporal.log_z"),
     ("temporal phasing without a demonstrator", lambda p: ["train", _write(p, lambda c: (c.update(method="temporal"),
                                                                                       c["env"].update(name="pyflags-reach")))],
      "method=temporal"),

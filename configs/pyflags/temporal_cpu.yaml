@@ -43,6 +43,7 @@ temporal:
   w_r_init: 0.001
   w_r_min: 0.000001
   w_r_max: 0.01
+  log_z: maximise          # - w_r log Z in the loss (guided policy search); the spec writes + (docs/temporal_phasing.md)
 run:
   seed: 0
   seeds: 4

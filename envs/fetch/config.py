@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import numbers
 
 from envs.fetch.model import TASKS
 
@@ -16,7 +17,9 @@ class FetchConfig:
     or "mjx"; reward_form: "gymnasium" (-1/0) or "paper" (0/1); horizon: steps per episode (gymnasium: 50);
     mjx_chunk: envs per MJX chunk under vmap; threads: MuJoCo C threads (0 = one per core);
     mjx_c_equality: MJX steps with MuJoCo C's equality reference acceleration (`envs.fetch.mjx_step`, the
-    default); False runs plain `mjx.step`, which drifts from C by mm (kept for comparison and benchmarks)."""
+    default); False runs plain `mjx.step`, which drifts from C by mm (kept for comparison and benchmarks);
+    mjx_devices: local JAX devices the MJX batch is split over (0 = auto: on CPU all local devices, which is
+    one unless JAXPHASE_CPU_DEVICES=N splits the CPU, see `envs.fetch.xla_flags`; on an accelerator one)."""
 
     task: str = "pick-and-place"
     backend: str = "auto"
@@ -25,6 +28,7 @@ class FetchConfig:
     mjx_chunk: int = 64
     threads: int = 0
     mjx_c_equality: bool = True
+    mjx_devices: int = 0
 
     def __post_init__(self):
         if self.task not in TASKS:
@@ -38,5 +42,9 @@ class FetchConfig:
                 raise ValueError(f"fetch {name}={getattr(self, name)!r}: must be an integer >= 1")
         if not isinstance(self.mjx_c_equality, bool):
             raise ValueError(f"fetch mjx_c_equality={self.mjx_c_equality!r}: allowed values are [True, False]")
+        d = self.mjx_devices
+        if isinstance(d, bool) or not isinstance(d, numbers.Integral) or d < 0:
+            raise ValueError(f"fetch mjx_devices={d!r}: allowed values are integers >= 0 (0 = auto: every local "
+                             "device on CPU, one on an accelerator)")
         if int(self.threads) < 0:
             raise ValueError(f"fetch threads={self.threads!r}: must be >= 0 (0 = one per core)")

@@ -102,7 +102,7 @@ class Fetch(Env):
 
             xla_flags.warn_if_missing()
             self.physics = MjxPhysics(self.model, self.task.n_substeps, self.task.block_gripper, config.mjx_chunk,
-                                      c_equality=config.mjx_c_equality)
+                                      c_equality=config.mjx_c_equality, devices=config.mjx_devices)
         else:
             self.physics = MujocoPhysics(self.model, self.task.n_substeps, self.task.block_gripper,
                                          config.threads or None)

@@ -12,7 +12,8 @@ Both step the simplified model (`envs.fetch.model`) and exchange only small arra
 
 `MjxPhysics` runs MJX inside the traced program; under `vmap` it splits the batch into chunks of
 `chunk` envs run one after another by `lax.map` (a plain vmap at batch 256 does not compile in reasonable
-time on XLA:CPU, see ../shared/spec/fetch.md); each substep is `envs.fetch.mjx_step.step`, MJX with the
+time on XLA:CPU, see ../shared/spec/fetch.md), after splitting it over several local JAX devices by
+`shard_map` when there are several (on CPU: `JAXPHASE_CPU_DEVICES=N`, one device per core); each substep is `envs.fetch.mjx_step.step`, MJX with the
 equality constraints' reference acceleration of MuJoCo C 3.11, so both backends step the same dynamics.
 `MujocoPhysics` steps MuJoCo C from inside `jit` through
 `jax.pure_callback` (batched with `vmap_method="broadcast_all"`), on a persistent pool of one thread per
@@ -178,8 +179,25 @@ class MujocoPhysics:
         return self._call(state, mocap_pos, mocap_quat, ctrl, step=True)
 
 
-def chunked_vmap(fn: Callable, chunk: int) -> Callable:
-    """`fn` (one env) whose batching rule runs the batch as `lax.map` over chunks of `chunk` envs."""
+def chunked_vmap(fn: Callable, chunk: int, devices: int = 1) -> Callable:
+    """`fn` (one env) whose batching rule runs the batch as `lax.map` over chunks of `chunk` envs; with
+    `devices` > 1 the batch is first split evenly over the first `devices` local JAX devices by
+    `shard_map`, each running its share in chunks (on XLA:CPU, split into one device per core by
+    `envs.fetch.xla_flags.request_cpu_devices`, the shares run on the cores in parallel)."""
+
+    def pad_to(a, n):
+        extra = n - a.shape[0]
+        return jnp.concatenate([a, jnp.repeat(a[:1], extra, 0)]) if extra else a
+
+    def in_chunks(*args):
+        size = jax.tree.leaves(args)[0].shape[0]
+        many = jax.vmap(fn)
+        if size <= chunk:
+            return many(*args)
+        n_chunks = -(-size // chunk)
+        xs = jax.tree.map(lambda a: pad_to(a, n_chunks * chunk).reshape(n_chunks, chunk, *a.shape[1:]), args)
+        out = jax.lax.map(lambda xs: many(*xs), xs)
+        return jax.tree.map(lambda a: a.reshape(n_chunks * chunk, *a.shape[2:])[:size], out)
 
     @jax.custom_batching.custom_vmap
     def one(*args):
@@ -189,31 +207,31 @@ def chunked_vmap(fn: Callable, chunk: int) -> Callable:
     def batched(axis_size, in_batched, *args):
         args = jax.tree.map(lambda a, b: a if b else jnp.broadcast_to(a, (axis_size, *a.shape)),
                             tuple(args), tuple(in_batched))
-        many = jax.vmap(fn)
-        if axis_size <= chunk:
-            out = many(*args)
+        if devices > 1 and axis_size > 1:
+            from jax.sharding import Mesh, PartitionSpec
+
+            mesh = Mesh(np.asarray(jax.local_devices()[:devices]), ("envs",))
+            padded = -(-axis_size // devices) * devices
+            args = jax.tree.map(lambda a: pad_to(a, padded), args)
+            # check_vma=False: MJX's solver has lax.cond branches that return unsharded constants
+            sharded = jax.shard_map(in_chunks, mesh=mesh, in_specs=PartitionSpec("envs"),
+                                    out_specs=PartitionSpec("envs"), check_vma=False)
+            out = jax.tree.map(lambda a: a[:axis_size], sharded(*args))
         else:
-            n_chunks = -(-axis_size // chunk)
-            pad = n_chunks * chunk - axis_size
-
-            def to_chunks(a):
-                a = jnp.concatenate([a, jnp.repeat(a[:1], pad, 0)]) if pad else a
-                return a.reshape(n_chunks, chunk, *a.shape[1:])
-
-            out = jax.lax.map(lambda xs: many(*xs), jax.tree.map(to_chunks, args))
-            out = jax.tree.map(lambda a: a.reshape(n_chunks * chunk, *a.shape[2:])[:axis_size], out)
+            out = in_chunks(*args)
         return out, jax.tree.map(lambda _: True, out)
 
     return one
 
 
 class MjxPhysics:
-    """MJX in the traced program (float32), the batch chunked under vmap."""
+    """MJX in the traced program (float32), the batch chunked under vmap and, with `devices` != 1, split
+    over local JAX devices (0: auto, all of them on CPU, one on an accelerator)."""
 
     name = "mjx"
 
     def __init__(self, model: mujoco.MjModel, n_substeps: int, block_gripper: bool, chunk: int = 64,
-                 c_equality: bool = True):
+                 c_equality: bool = True, devices: int = 1):
         with contextlib.redirect_stdout(io.StringIO()):  # "Failed to import warp" on CPU
             from mujoco import mjx
             from mujoco.mjx._src import support
@@ -227,8 +245,14 @@ class MjxPhysics:
         self.chunk = chunk
         self.idx = _Indices(model)
         self.mx = mjx.put_model(model)
-        self._step = chunked_vmap(self._step_one, chunk)
-        self._forward = chunked_vmap(self._forward_one, chunk)
+        available = jax.local_device_count()
+        if devices > available:
+            raise ValueError(f"fetch mjx_devices={devices}: only {available} local JAX device(s); on CPU set "
+                             f"JAXPHASE_CPU_DEVICES={devices} before JAX starts (envs.fetch.xla_flags)")
+        # auto: the CPU's devices exist to be used together; accelerators are left to the trainer
+        self.devices = devices or (available if jax.default_backend() == "cpu" else 1)
+        self._step = chunked_vmap(self._step_one, chunk, self.devices)
+        self._forward = chunked_vmap(self._forward_one, chunk, self.devices)
 
     def _data(self, state: PhysicsState):
         d = self._mjx.make_data(self.mx)
@@ -245,15 +269,22 @@ class MjxPhysics:
         ])
         return PhysicsState(d.qpos, d.qvel, d.qacc_warmstart), flat
 
+    def _kinematics(self, d):
+        """What the readout needs (site and body poses, subtree COMs and cdof for the Jacobians): the
+        start of `mj_forward`. The rest of a forward pass changes neither the readout nor the carried
+        (qpos, qvel, qacc_warmstart), so it is skipped (less to compile and run)."""
+        from mujoco.mjx._src import smooth
+
+        return smooth.com_pos(self.mx, smooth.kinematics(self.mx, d))
+
     def _forward_one(self, state: PhysicsState):
-        return self._readout(self._mjx.forward(self.mx, self._data(state)))
+        return self._readout(self._kinematics(self._data(state)))
 
     def _step_one(self, state: PhysicsState, mocap_pos, mocap_quat, ctrl):
         d = self._data(state).replace(mocap_pos=mocap_pos[None], mocap_quat=mocap_quat[None], ctrl=ctrl)
         d = jax.lax.fori_loop(0, self.n_substeps, lambda _, d: self._substep(self.mx, d), d)
         if self.block_gripper:
-            d = d.replace(qpos=d.qpos.at[self.idx.finger_qpos].set(0.0))
-            d = self._mjx.forward(self.mx, d)
+            d = self._kinematics(d.replace(qpos=d.qpos.at[self.idx.finger_qpos].set(0.0)))
         return self._readout(d)
 
     def forward(self, state: PhysicsState) -> tuple[PhysicsState, Readout]:

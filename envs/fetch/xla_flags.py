@@ -6,8 +6,15 @@ once per process, when the first computation creates the client, so importing `e
 flag to XLA_FLAGS if no computation has run yet. It then applies to every JAX program in the process
 (its effect on the PyFlags and PPO programs is measured in docs/benchmarks.md).
 
-Override: set `JAXPHASE_XLA_FLAGS=keep` to leave XLA_FLAGS untouched, or put your own
+Override: set `JAXPHASE_XLA_FLAGS=keep` to leave the fusion flag out, or put your own
 `--xla_cpu_use_fusion_emitters=...` in XLA_FLAGS (an explicit value is never changed).
+
+Host devices: XLA:CPU runs one MJX program on about one core (measured: 1.2 of 2 cores busy). With
+`JAXPHASE_CPU_DEVICES=N` (or `request_cpu_devices(N)` before JAX starts) the CPU is split into N JAX
+devices (`--xla_force_host_platform_device_count=N`), and `MjxPhysics` shards its batch over them, one
+device per core. Off by default: it changes `jax.devices()` for the whole process (Brax's trainers pmap
+over all local devices). An explicit request is honoured even with `JAXPHASE_XLA_FLAGS=keep`; a device
+count already in XLA_FLAGS wins, and a request that comes too late (JAX started) warns.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ import warnings
 
 FLAG = "--xla_cpu_use_fusion_emitters"
 VALUE = f"{FLAG}=false"
+DEVICES_FLAG = "--xla_force_host_platform_device_count"
 
 
 def _client_started() -> bool:
@@ -28,8 +36,32 @@ def _client_started() -> bool:
         return True
 
 
+def request_cpu_devices(n: int, field: str = "cpu devices") -> bool:
+    """Split the CPU into `n` JAX devices if no JAX computation has run yet and XLA_FLAGS does not set a
+    device count already; True when `n` host devices are (or will be) in effect. `field` names the
+    setting in the error message."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"{field}={n!r}: allowed values are integers >= 1")
+    flags = os.environ.get("XLA_FLAGS", "")
+    if DEVICES_FLAG in flags:
+        return f"{DEVICES_FLAG}={n}" in flags.split()
+    if "jax" in __import__("sys").modules and _client_started():
+        return False
+    if n > 1:
+        os.environ["XLA_FLAGS"] = f"{flags} {DEVICES_FLAG}={n}".strip()
+    return True
+
+
 def apply() -> bool:
-    """Add the flag to XLA_FLAGS if allowed and still in time; True when it is (or will be) in effect."""
+    """Add the flag to XLA_FLAGS if allowed and still in time; True when it is (or will be) in effect.
+    Also honours `JAXPHASE_CPU_DEVICES=N` (see `request_cpu_devices`)."""
+    devices = os.environ.get("JAXPHASE_CPU_DEVICES", "")
+    if devices:
+        if not devices.isdigit() or int(devices) < 1:
+            raise ValueError(f"JAXPHASE_CPU_DEVICES={devices!r}: allowed values are integers >= 1")
+        if not request_cpu_devices(int(devices), "JAXPHASE_CPU_DEVICES"):
+            warnings.warn(f"JAXPHASE_CPU_DEVICES={devices} not applied: XLA_FLAGS sets another "
+                          f"{DEVICES_FLAG}, or JAX started before envs.fetch was imported", stacklevel=2)
     flags = os.environ.get("XLA_FLAGS", "")
     if FLAG in flags:
         return VALUE in flags

@@ -153,7 +153,9 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
             "step_success": finished["step_success"].mean(),  # per-step success of this rollout (Fetch's score)
             "target_reward": tr["env_reward"].mean(),  # the env's own reward (no dense term, no bootstrap)
             "episodes": n,
-            **{k: v.mean() for k, v in losses.items()},
+            # a metric may be NaN in minibatches where it is undefined (e.g. demo_log_rho without demonstrator
+            # steps); the loss itself must stay plain so that a NaN loss is never averaged away
+            **{k: v.mean() if k == "loss" else jnp.nanmean(v) for k, v in losses.items()},
             **schedule_metrics,
         }
         new_state = state.replace(params=params, opt_state=opt_state, env_state=env_state, episodes=episodes,

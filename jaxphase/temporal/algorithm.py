@@ -15,7 +15,7 @@ from flax import struct
 
 from jaxphase import distributions
 from jaxphase.algorithm import Algorithm
-from jaxphase.config import TrainConfig
+from jaxphase.config import LOG_Z_SIGN, TrainConfig
 from jaxphase.distributions import ActionSpec
 from jaxphase.temporal import schedule as phase
 from jaxphase.temporal.losses import temporal_loss
@@ -61,7 +61,8 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
 
     def loss(params, net, mb, schedule: TemporalState):
         value, metrics = temporal_loss(params, net, mb, p.clip_eps, p.vf_coef, p.ent_coef, schedule.phase.w_r,
-                                       t.importance_sampling, p.normalize_advantage)
+                                       t.importance_sampling, p.normalize_advantage,
+                                       LOG_Z_SIGN[t.log_z])
         return value, {**metrics, "rl_fraction": 1.0 - mb["demo"].mean()}
 
     def update_schedule(schedule: TemporalState, finished: dict):

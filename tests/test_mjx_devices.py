@@ -1,0 +1,107 @@
+"""MJX's batch split over JAX devices (`FetchConfig.mjx_devices`, `JAXPHASE_CPU_DEVICES`).
+
+XLA reads the host device count once per process, so the checks run in a fresh Python process started with
+JAXPHASE_CPU_DEVICES=2; it prints one JSON object that the tests below read.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+CHILD = r"""
+import json, os
+import envs.fetch  # applies JAXPHASE_CPU_DEVICES before JAX starts
+import jax, jax.numpy as jnp, numpy as np
+from envs.fetch import make_fetch
+from envs.fetch.physics import chunked_vmap
+
+out = {"devices": jax.device_count(), "xla_flags": os.environ.get("XLA_FLAGS", "")}
+
+# the mechanism on a cheap function: batch 7 over 2 devices in chunks of 3 pads both ways
+fn = lambda x, y: (jnp.sin(x) * y, x.sum())
+x = jnp.arange(7 * 5, dtype=jnp.float32).reshape(7, 5) / 10
+y = jnp.linspace(0.0, 1.0, 7)
+split = jax.jit(jax.vmap(chunked_vmap(fn, chunk=3, devices=2)))(x, y)
+plain = jax.vmap(fn)(x, y)
+out["cheap_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in zip(split, plain))
+out["cheap_device_set"] = len(split[0].sharding.device_set)
+nested = jax.jit(jax.vmap(jax.vmap(chunked_vmap(fn, chunk=3, devices=2))))(jnp.stack([x, 2 * x]), jnp.stack([y, y]))
+out["nested_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in
+                          zip(nested, jax.vmap(jax.vmap(fn))(jnp.stack([x, 2 * x]), jnp.stack([y, y]))))
+
+# the Fetch MJX env: 2 steps of 4 envs on both devices and on one
+actions = jnp.asarray(np.random.default_rng(0).uniform(-1, 1, (2, 4, 4)), jnp.float32)
+keys = jax.random.split(jax.random.PRNGKey(0), 4)
+obs = {}
+for devices in (0, 1):
+    env = make_fetch("pick-and-place", backend="mjx", mjx_devices=devices)
+    out[f"physics_devices_{devices}"] = env.physics.devices
+    def run(keys):
+        s = jax.vmap(env.reset)(keys)
+        return jax.lax.scan(lambda s, a: (jax.vmap(env.step)(s, a), None), s, actions)[0].obs
+    o = jax.jit(run)(keys)
+    out[f"obs_device_set_{devices}"] = len(o.sharding.device_set)
+    obs[devices] = np.asarray(o)
+out["obs_max_diff"] = float(np.abs(obs[0] - obs[1]).max())
+out["obs_moved"] = float(np.abs(obs[1] - obs[1][:1]).max())
+try:
+    make_fetch("pick-and-place", backend="mjx", mjx_devices=3)
+    out["too_many"] = ""
+except ValueError as e:
+    out["too_many"] = str(e)
+print("RESULT " + json.dumps(out))
+"""
+
+
+@pytest.fixture(scope="module")
+def child() -> dict:
+    env = {**os.environ, "JAXPHASE_CPU_DEVICES": "2"}
+    env.pop("XLA_FLAGS", None)
+    proc = subprocess.run([sys.executable, "-c", CHILD], capture_output=True, text=True, env=env, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")][-1]
+    return json.loads(line.removeprefix("RESULT "))
+
+
+def test_cpu_devices_env_var_splits_the_cpu_before_jax_starts(child):
+    assert child["devices"] == 2
+    assert "--xla_force_host_platform_device_count=2" in child["xla_flags"].split()
+    assert "--xla_cpu_use_fusion_emitters=false" in child["xla_flags"].split()
+
+
+def test_chunked_vmap_over_two_devices_is_exact_with_padding_and_nesting(child):
+    assert child["cheap_equal"] and child["nested_equal"]
+    assert child["cheap_device_set"] == 2
+
+
+def test_mjx_env_on_two_devices_matches_one_device(child):
+    assert child["physics_devices_0"] == 2 and child["physics_devices_1"] == 1
+    assert child["obs_device_set_0"] == 2 and child["obs_device_set_1"] == 1
+    # different batch per program (2 vs 4 envs) compiles to different float32 rounding; no physics change
+    assert child["obs_moved"] > 1e-3
+    print(f"2 devices vs 1, max |obs difference| after 2 steps: {child['obs_max_diff']:.2e}")
+    assert child["obs_max_diff"] < 1e-4, child["obs_max_diff"]
+    assert "mjx_devices=3" in child["too_many"] and "JAXPHASE_CPU_DEVICES" in child["too_many"]
+
+
+def test_bad_cpu_devices_value_is_a_clear_error():
+    env = {**os.environ, "JAXPHASE_CPU_DEVICES": "two"}
+    proc = subprocess.run([sys.executable, "-c", "import envs.fetch"], capture_output=True, text=True, env=env)
+    assert proc.returncode != 0
+    assert "JAXPHASE_CPU_DEVICES='two'" in proc.stderr and "integers >= 1" in proc.stderr
+
+
+def test_mjx_devices_config_is_validated():
+    from envs.fetch.config import FetchConfig
+
+    for bad in (-1, True, 1.5, "2"):
+        with pytest.raises(ValueError, match=r"mjx_devices=.*allowed values are integers >= 0"):
+            FetchConfig(mjx_devices=bad)
+    assert FetchConfig(mjx_devices=np.int64(2)).mjx_devices == 2
+    assert FetchConfig().mjx_devices == 0  # auto
