@@ -10,11 +10,12 @@ Both step the simplified model (`envs.fetch.model`) and exchange only small arra
   last substep (computed before its integration), and site velocities as that kinematics' Jacobian times
   the new qvel.
 
-`MjxPhysics` runs MJX inside the traced program; under `vmap` it splits the batch into chunks of
-`chunk` envs run one after another by `lax.map` (a plain vmap at batch 256 does not compile in reasonable
-time on XLA:CPU, see ../shared/spec/fetch.md), after splitting it over several local JAX devices by
-`shard_map` when there are several (on CPU: `JAXPHASE_CPU_DEVICES=N`, one device per core); each substep is `envs.fetch.mjx_step.step`, MJX with the
-equality constraints' reference acceleration of MuJoCo C 3.11, so both backends step the same dynamics.
+`MjxPhysics` runs MJX inside the traced program. Under `vmap` it first splits the batch over the local JAX
+devices by `shard_map` when there are several (on CPU: `JAXPHASE_CPU_DEVICES=N`, one device per core), then
+runs each share in chunks of `chunk` envs one after another by `lax.map` (a plain vmap at batch 256 does
+not compile in reasonable time on XLA:CPU, see ../shared/spec/fetch.md). Each substep is
+`envs.fetch.mjx_step.step`, MJX with the equality constraints' reference acceleration of MuJoCo C 3.11, so
+both backends step the same dynamics.
 `MujocoPhysics` steps MuJoCo C from inside `jit` through
 `jax.pure_callback` (batched with `vmap_method="broadcast_all"`), on a persistent pool of one thread per
 core, each with its own `MjData` (MuJoCo releases the GIL while it steps).
