@@ -33,8 +33,10 @@ class Checkpoints:
         return sorted(self.manager.all_steps())
 
     def restore_latest(self, like: Any, warn: Callable[[str], None] = print) -> tuple[int, Any] | None:
-        """(step, state) of the newest checkpoint that restores into the structure of `like`, or None."""
-        abstract = jax.tree.map(lambda x: np.zeros(np.shape(x), np.asarray(x).dtype), jax.device_get(like))
+        """(step, state) of the newest checkpoint that restores into the structure of `like` (arrays, or
+        `jax.eval_shape`'s shapes: nothing needs to be computed or compiled to restore), or None."""
+        abstract = jax.tree.map(lambda x: np.zeros(np.shape(x), x.dtype if hasattr(x, "dtype") else np.asarray(x).dtype),
+                                like)
         for step in reversed(self.steps()):
             try:
                 state = self.manager.restore(step, args=ocp.args.StandardRestore(abstract))

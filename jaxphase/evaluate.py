@@ -84,7 +84,7 @@ def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | Non
     from jaxphase.driver import run_demonstrations
 
     trainer = make_train(cfg, demonstrations=run_demonstrations(cfg, run))
-    like = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
+    like = jax.eval_shape(trainer.init_seeds, jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
     restored = Checkpoints(run / "checkpoints").restore_latest(like)
     if restored is None:
         raise EvalError(f"{run}: no checkpoint to evaluate")

@@ -64,7 +64,7 @@ def policy_score(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321) 
     from jaxphase.ppo.train import make_train
 
     trainer = make_train(cfg)
-    like = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
+    like = jax.eval_shape(trainer.init_seeds, jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
     _, state = Checkpoints(run / "checkpoints").restore_latest(like)
     env, spec = trainer.env, trainer.action_spec
 

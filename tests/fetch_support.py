@@ -4,11 +4,21 @@ Each (task, backend) compiles one program, once per test session: `state_from_ph
 kinematics) followed by a 50-step rollout, over a batch that mixes open-loop probes (states copied from
 gymnasium, fixed actions: the observation and dynamics tests) with demonstrator episodes from `reset`
 (the task test). Sampling the resets is a second, tiny program.
+
+The MJX batches run in a child process with the CPU split into MJX_DEVICES JAX devices
+(`JAXPHASE_CPU_DEVICES`, which XLA reads once per process), so MJX uses every core, as `jaxphase bench`
+measures it: the parity tests then check the sharded env, and they take half the time on 2 cores.
 """
 
 from __future__ import annotations
 
 import functools
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -35,7 +45,8 @@ PROBE_STEPS = 20
 EPISODES = {("pick-and-place", "mujoco"): 200, ("slide", "mujoco"): 1000,
             ("pick-and-place", "mjx"): 200, ("slide", "mjx"): 200}
 GYM_EPISODES = {"pick-and-place": 200, "slide": 600}
-CHUNK = 52          # (PROBES + 200) / 4: four MJX chunks, no padding
+CHUNK = 52          # (PROBES + 200) / 4: four MJX chunks (two per device), no padding
+MJX_DEVICES = 2     # JAX devices of the MJX child process (one per core on the 2-core CI machine)
 
 
 def gym_env(task: str):
@@ -147,9 +158,42 @@ def gym_demo_success(task: str, episodes: int, seed: int = 10_000) -> tuple[floa
     return float(np.mean(final)), float(np.mean(per_step))
 
 
+ARRAYS = ("actions", "probe_obs", "probe_first_obs", "success", "initial_obs", "episode_head")
+
+
 @functools.lru_cache(maxsize=None)
 def jax_batch(task: str, backend: str, seed: int = 0) -> dict:
-    """One batch through (task, backend): PROBES open-loop probes from gymnasium states + demo episodes."""
+    """One batch through (task, backend): PROBES open-loop probes from gymnasium states + demo episodes.
+    MJX runs in a child process over MJX_DEVICES devices (unless this process is already split)."""
+    if backend == "mjx" and jax.device_count() < MJX_DEVICES:
+        return _batch_in_split_child(task, seed)
+    return _batch_here(task, backend, seed)
+
+
+def _batch_in_split_child(task: str, seed: int) -> dict:
+    code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import fetch_support as fs; "
+            f"fs.save_batch({task!r}, 'mjx', {seed}, sys.argv[1])")
+    env = {**os.environ, "JAXPHASE_CPU_DEVICES": str(MJX_DEVICES)}
+    env.pop("XLA_FLAGS", None)  # the package sets its own, with the device count
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "batch.npz"
+        proc = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, env=env,
+                              timeout=1800)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        with np.load(path) as f:
+            out = {k: f[k] for k in ARRAYS}
+            out["devices"] = json.loads(str(f["devices"]))
+    out["starts"] = probe_start_states(task)
+    return out
+
+
+def save_batch(task: str, backend: str, seed: int, path: str) -> None:
+    """Run `_batch_here` and write its arrays and where they ran to `path` (the child's half of the above)."""
+    batch = _batch_here(task, backend, seed)
+    np.savez(path, devices=json.dumps(batch["devices"]), **{k: batch[k] for k in ARRAYS})
+
+
+def _batch_here(task: str, backend: str, seed: int) -> dict:
     env, sample, rollout = compiled(task, backend)
     starts = probe_start_states(task)
     n = EPISODES[task, backend]
@@ -160,6 +204,9 @@ def jax_batch(task: str, backend: str, seed: int = 0) -> dict:
     actions = np.zeros((PROBES + n, HORIZON, 4), np.float32)
     actions[:PROBES] = probe_actions(task)
     use_rule = jnp.arange(PROBES + n) >= PROBES
-    first, obs, success = (np.asarray(x) for x in rollout(physics, goals, jnp.asarray(actions), use_rule))
+    out = rollout(physics, goals, jnp.asarray(actions), use_rule)
+    devices = {"process": jax.device_count(), "physics": getattr(env.physics, "devices", 1),
+               "observations": len(out[1].sharding.device_set)}
+    first, obs, success = (np.asarray(x) for x in out)
     return {"starts": starts, "actions": actions[:PROBES], "probe_obs": obs[:PROBES], "probe_first_obs": first[:PROBES],
-            "success": success[PROBES:], "initial_obs": first, "episode_head": obs[PROBES:, :1]}
+            "success": success[PROBES:], "initial_obs": first, "episode_head": obs[PROBES:, :1], "devices": devices}

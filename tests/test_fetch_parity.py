@@ -123,11 +123,13 @@ def test_dynamics_before_contact_match_gymnasium(task, backend):
 def test_backends_agree_before_contact(task):
     c = fs.jax_batch(task, "mujoco")
     m = fs.jax_batch(task, "mjx")
+    # the MJX batch is sharded over the child's devices (fetch_support): this is the split env against C
+    assert m["devices"]["physics"] >= 2 and m["devices"]["observations"] == m["devices"]["physics"], m["devices"]
     first = np.abs(c["probe_first_obs"] - m["probe_first_obs"]).max()
     assert first < 1e-5, f"same state, different observation: {first:.2e}"  # kinematics agree exactly
     gap = np.abs(c["probe_obs"][:, :fs.PROBE_STEPS, 6:9] - m["probe_obs"][:, :fs.PROBE_STEPS, 6:9]).max()
     per_step = np.abs(c["probe_obs"][:, :fs.PROBE_STEPS, 6:9] - m["probe_obs"][:, :fs.PROBE_STEPS, 6:9]).max(axis=(0, 2))
-    print(f"{task}: MJX vs MuJoCo C grip over {fs.PROBE_STEPS} steps: {gap * 1000:.4f} mm "
+    print(f"{task}: MJX on {m['devices']['physics']} devices vs MuJoCo C grip over {fs.PROBE_STEPS} steps: {gap * 1000:.4f} mm "
           f"(after steps 1, 5, 10, 20: {np.round(per_step[[0, 4, 9, 19]] * 1000, 4)} mm)")
     assert gap < BACKEND_GRIP_TOL[task], f"MJX and MuJoCo C grips differ by {gap * 1000:.3f} mm"
 

@@ -1,8 +1,9 @@
 """MJX's batch split over JAX devices (`FetchConfig.mjx_devices`, `JAXPHASE_CPU_DEVICES`).
 
 XLA reads the host device count once per process, so the checks run in a fresh Python process started with
-JAXPHASE_CPU_DEVICES=2; it prints one JSON object that the tests below read. One MJX compile only: the split
-env is compared with the MuJoCo C backend (the exact mechanism is checked on a cheap function).
+JAXPHASE_CPU_DEVICES=2; it prints one JSON object that the tests below read. The mechanism is checked here on
+a cheap function; the sharded Fetch MJX env itself is checked against MuJoCo C and gymnasium by
+tests/test_fetch_parity.py, whose MJX batches run in such a child process (tests/fetch_support.py).
 """
 
 from __future__ import annotations
@@ -36,22 +37,8 @@ nested = jax.jit(jax.vmap(jax.vmap(chunked_vmap(fn, chunk=3, devices=2))))(jnp.s
 out["nested_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in
                           zip(nested, jax.vmap(jax.vmap(fn))(jnp.stack([x, 2 * x]), jnp.stack([y, y]))))
 
-# the Fetch MJX env on both devices against the MuJoCo C backend (no second MJX compile): 2 steps of 4 envs
-actions = jnp.asarray(np.random.default_rng(0).uniform(-1, 1, (2, 4, 4)), jnp.float32)
-keys = jax.random.split(jax.random.PRNGKey(0), 4)
-obs = {}
-for backend in ("mjx", "mujoco"):
-    env = make_fetch("pick-and-place", backend=backend)
-    def run(keys):
-        s = jax.vmap(env.reset)(keys)
-        return jax.lax.scan(lambda s, a: (jax.vmap(env.step)(s, a), None), s, actions)[0].obs
-    o = jax.jit(run)(keys)
-    out[f"obs_device_set_{backend}"] = len(o.sharding.device_set)
-    obs[backend] = np.asarray(o)
 out["physics_devices_auto"] = make_fetch("pick-and-place", backend="mjx").physics.devices
 out["physics_devices_1"] = make_fetch("pick-and-place", backend="mjx", mjx_devices=1).physics.devices
-out["obs_max_diff"] = float(np.abs(obs["mjx"] - obs["mujoco"]).max())
-out["obs_moved"] = float(np.abs(obs["mjx"] - obs["mjx"][:1]).max())
 try:
     make_fetch("pick-and-place", backend="mjx", mjx_devices=3)
     out["too_many"] = ""
@@ -82,14 +69,8 @@ def test_chunked_vmap_over_two_devices_is_exact_with_padding_and_nesting(child):
     assert child["cheap_device_set"] == 2
 
 
-def test_mjx_env_split_over_two_devices_steps_the_same_physics_as_mujoco_c(child):
-    """The sharded MJX env against the C backend on the same resets and actions (float32 MJX vs float64 C:
-    equal to float32 precision before contact; one device gave 7e-9 to 2e-7 against two in a run of both)."""
+def test_mjx_devices_auto_uses_every_cpu_device_and_rejects_too_many(child):
     assert child["physics_devices_auto"] == 2 and child["physics_devices_1"] == 1
-    assert child["obs_device_set_mjx"] == 2
-    assert child["obs_moved"] > 1e-3  # the envs differ, so the comparison is not trivial
-    print(f"MJX on 2 devices vs MuJoCo C, max |obs difference| after 2 steps: {child['obs_max_diff']:.2e}")
-    assert child["obs_max_diff"] < 1e-4, child["obs_max_diff"]
     assert "mjx_devices=3" in child["too_many"] and "JAXPHASE_CPU_DEVICES" in child["too_many"]
 
 
