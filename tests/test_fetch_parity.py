@@ -138,8 +138,8 @@ def test_backends_agree_before_contact(task):
 # MuJoCo C (0.242 over 1,000 episodes against 0.287 over 600). Not met by Slide on MJX: after the first
 # contact MJX's collisions differ from C's (convex mesh-box contacts), Slide is chaotic (friction 0.1), and
 # over the same 200 reset seeds three versions of the MJX step that differ only in float32 rounding or in
-# the pre-contact drift gave 0.205 (plain mjx.step), 0.225 and 0.175 (the shipped mjx_step): about 0.20,
-# 4 points under C, 8-11 under gymnasium. The bound below is what it achieves, with room for that spread
+# the pre-contact drift gave 0.205 (plain mjx.step), 0.225 and 0.175 (the shipped mjx_step; 0.185 split
+# over 2 devices, as run here): about 0.20, 4 points under C, 8-11 under gymnasium. The bound below is what it achieves, with room for that spread
 # (other CPUs round differently), not the target.
 SUCCESS_TOL = {("pick-and-place", "mujoco"): 0.05, ("pick-and-place", "mjx"): 0.05,
                ("slide", "mujoco"): 0.05, ("slide", "mjx"): 0.15}
