@@ -102,10 +102,11 @@ def test_object_stays_on_table_after_reset(task):
 # MJX meets them with envs.fetch.mjx_step (C's -Jdot qvel in the weld rows; plain mjx.step drifted 5.8 mm
 # from C in 20 steps). In float64 the backends agree to 1e-15 m (tests/test_mjx_step.py). The envs run in
 # float32, where MJX's one monolithic Newton solve (C solves the arm and the object as separate islands)
-# lets float32 error in the object's resting contacts move the arm: measured 0.09 mm (pick-and-place) and
-# 1.0 mm (Slide, its puck's mesh-box contacts) after 20 steps; with the puck on the floor instead, 0.0004 mm.
+# lets float32 error in the object's resting contacts move the arm: measured 0.06-0.09 mm (pick-and-place)
+# and 0.07 mm (Slide, its puck on the table-top plane, model.py edit 7; 0.7-1.0 mm with the puck's prism on
+# the table box) after 20 steps.
 GRIP_TOL = {"mujoco": 1e-3, "mjx": 1e-3}
-BACKEND_GRIP_TOL = {"pick-and-place": 2e-4, "slide": 2e-3}
+BACKEND_GRIP_TOL = {"pick-and-place": 2e-4, "slide": 2e-4}
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -127,20 +128,20 @@ def test_backends_agree_before_contact(task):
     assert m["devices"]["physics"] >= 2 and m["devices"]["observations"] == m["devices"]["physics"], m["devices"]
     first = np.abs(c["probe_first_obs"] - m["probe_first_obs"]).max()
     assert first < 1e-5, f"same state, different observation: {first:.2e}"  # kinematics agree exactly
-    gap = np.abs(c["probe_obs"][:, :fs.PROBE_STEPS, 6:9] - m["probe_obs"][:, :fs.PROBE_STEPS, 6:9]).max()
     per_step = np.abs(c["probe_obs"][:, :fs.PROBE_STEPS, 6:9] - m["probe_obs"][:, :fs.PROBE_STEPS, 6:9]).max(axis=(0, 2))
-    print(f"{task}: MJX on {m['devices']['physics']} devices vs MuJoCo C grip over {fs.PROBE_STEPS} steps: {gap * 1000:.4f} mm "
-          f"(after steps 1, 5, 10, 20: {np.round(per_step[[0, 4, 9, 19]] * 1000, 4)} mm)")
+    gap = per_step.max()
+    print(f"{task}: MJX on {m['devices']['physics']} devices vs MuJoCo C grip over {fs.PROBE_STEPS} steps: "
+          f"{gap * 1000:.4f} mm (after steps 1, 5, 10, 20: {np.round(per_step[[0, 4, 9, 19]] * 1000, 4)} mm)")
     assert gap < BACKEND_GRIP_TOL[task], f"MJX and MuJoCo C grips differ by {gap * 1000:.3f} mm"
 
 
 # The issue's target: within 5 points of gymnasium. Met by pick-and-place (both backends) and by Slide on
-# MuJoCo C (0.242 over 1,000 episodes against 0.287 over 600). Not met by Slide on MJX: after the first
-# contact MJX's collisions differ from C's (convex mesh-box contacts), Slide is chaotic (friction 0.1), and
-# over the same 200 reset seeds three versions of the MJX step that differ only in float32 rounding or in
-# the pre-contact drift gave 0.205 (plain mjx.step), 0.225 and 0.175 (the shipped mjx_step; 0.185 split
-# over 2 devices, as run here): about 0.20, 4 points under C, 8-11 under gymnasium. The bound below is what it achieves, with room for that spread
-# (other CPUs round differently), not the target.
+# MuJoCo C (0.249 over 1,000 episodes against 0.287 over 600). Not met by Slide on MJX: after the first
+# contact (the fingers' boxes on the puck's convex prism) MJX's collisions differ from C's, Slide is chaotic
+# (friction 0.1), and over the same 200 reset seeds versions of the MJX step or model that differ only in
+# float32 rounding, the pre-contact drift or the puck's support gave 0.175 to 0.225 (0.190 as shipped, on
+# 2 devices): about 0.20, 5 points under C, 7-11 under gymnasium. The bound below is what it achieves, with
+# room for that spread (other CPUs round differently), not the target.
 SUCCESS_TOL = {("pick-and-place", "mujoco"): 0.05, ("pick-and-place", "mjx"): 0.05,
                ("slide", "mujoco"): 0.05, ("slide", "mjx"): 0.15}
 

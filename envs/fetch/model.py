@@ -17,6 +17,16 @@ with `mujoco.MjSpec`. Every edit, and why (measured in ../shared/spec/fetch.md):
    0.27 over 400 episodes; gymnasium's full model forced to 4 iterations drops to 0.09).
 6. Slide only: MJX has no cylinder-box collision, so the puck's cylinder becomes a 16-sided convex prism
    mesh of the same radius and height, with the cylinder's mass and inertia set explicitly.
+7. Slide only: the puck rests and slides on an invisible plane at the table's top (a second, invisible
+   cylinder geom of the puck's size collides with it, the prism only with the fingers), instead of the prism
+   on the table box. Plane-cylinder contacts are exact in both MJX and C, where MJX's convex prism-box
+   contacts differed from C's and cost time. Measured (200 MJX episodes on 2 devices, 1,000 C, same seeds):
+   demonstrator success MJX 0.185 -> 0.220, C 0.242 -> 0.249 (gymnasium 0.287); MJX vs C grip 0.73 ->
+   0.08 mm after 20 steps; the MJX demonstrator rollout 189 -> 260 steps/s. The price: the plane has no
+   edge, so a puck pushed past the table's end (x 1.95 m) slides on instead of falling. Every goal is on
+   the table, so such an episode fails either way unless the demonstrator pushed the puck back, which the
+   real table rules out; the C success (0.242 -> 0.249 over 1,000 episodes) shows no sign of it. The floor
+   collides with nothing in Slide (the puck cannot reach it).
 
 Both physics backends (MJX and MuJoCo C) step this same model, so they agree with each other exactly
 before contact; the full gymnasium model is the oracle of the parity tests.
@@ -39,6 +49,7 @@ _BITS = {
     "table0": (4, 1 | 2),
     "floor0": (8, 1),
 }
+SUPPORT_BITS = (16, 32)  # Slide: the puck's support cylinder and the table-top plane collide (edit 7)
 PRISM_SIDES = 16
 
 
@@ -109,6 +120,28 @@ def _cylinder_inertia(mass: float, radius: float, half_height: float) -> np.ndar
     return np.array([side, side, 0.5 * mass * radius**2])
 
 
+def _puck_on_table_plane(spec: mujoco.MjSpec) -> None:
+    """Edit 7: the puck's support is an invisible cylinder on an invisible plane at the table's top."""
+    puck, table = spec.geom("object0"), spec.geom("table0")
+    puck.contype, puck.conaffinity = _BITS["object0"][0], _BITS["robot0:r_gripper_finger_link"][0]
+    table.contype, table.conaffinity = _BITS["table0"][0], _BITS["robot0:r_gripper_finger_link"][0]
+    spec.geom("floor0").contype, spec.geom("floor0").conaffinity = 0, 0
+    support, plane = spec.body("object0").add_geom(), spec.worldbody.add_geom()
+    support.name, plane.name = "object0_support", "table0_top"
+    support.type, plane.type = mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_PLANE
+    support.size = [float(puck.size[0]), float(puck.size[1]), 0.0]
+    support.mass = 0.0  # the body's inertia is explicit (edit 6)
+    top = spec.body("table0").pos[2] + table.pos[2] + table.size[2]
+    plane.pos = [spec.body("table0").pos[0], spec.body("table0").pos[1], top]
+    plane.size = [float(table.size[0]), float(table.size[1]), 0.05]  # drawing only: a plane collides everywhere
+    for geom, like in ((support, puck), (plane, table)):
+        geom.friction, geom.solref, geom.solimp, geom.condim = like.friction, like.solref, like.solimp, like.condim
+        geom.margin = geom.gap = 0.0
+        geom.rgba, geom.group = [0.0, 0.0, 0.0, 0.0], 3
+    support.contype, support.conaffinity = SUPPORT_BITS
+    plane.contype, plane.conaffinity = SUPPORT_BITS[::-1]
+
+
 def build_spec(task: TaskSpec) -> mujoco.MjSpec:
     """gymnasium's XML for `task` with the edits of this module's docstring applied (not yet compiled)."""
     spec = mujoco.MjSpec.from_file(os.path.join(assets_dir(), task.xml))
@@ -134,6 +167,8 @@ def build_spec(task: TaskSpec) -> mujoco.MjSpec:
         body.ipos = [0.0, 0.0, 0.0]
         body.iquat = [1.0, 0.0, 0.0, 0.0]
         body.inertia = _cylinder_inertia(mass, radius, half_height).tolist()
+    if task.name == "slide":
+        _puck_on_table_plane(spec)
     for eq in spec.equalities:
         eq.data = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1]
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON
