@@ -35,8 +35,8 @@ class Checkpoints:
     def restore_latest(self, like: Any, warn: Callable[[str], None] = print) -> tuple[int, Any] | None:
         """(step, state) of the newest checkpoint that restores into the structure of `like` (arrays, or
         `jax.eval_shape`'s shapes: nothing needs to be computed or compiled to restore), or None."""
-        abstract = jax.tree.map(lambda x: np.zeros(np.shape(x), x.dtype if hasattr(x, "dtype") else np.asarray(x).dtype),
-                                like)
+        dtype = lambda x: x.dtype if hasattr(x, "dtype") else np.asarray(x).dtype
+        abstract = jax.tree.map(lambda x: np.zeros(np.shape(x), dtype(x)), like)
         for step in reversed(self.steps()):
             try:
                 state = self.manager.restore(step, args=ocp.args.StandardRestore(abstract))

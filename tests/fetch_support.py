@@ -5,9 +5,11 @@ kinematics) followed by a 50-step rollout, over a batch that mixes open-loop pro
 gymnasium, fixed actions: the observation and dynamics tests) with demonstrator episodes from `reset`
 (the task test). Sampling the resets is a second, tiny program.
 
-The MJX batches run in a child process with the CPU split into MJX_DEVICES JAX devices
+On CPU the MJX batches run in a child process with the CPU split into MJX_DEVICES JAX devices
 (`JAXPHASE_CPU_DEVICES`, which XLA reads once per process), so MJX uses every core, as `jaxphase bench`
-measures it: the parity tests then check the sharded env, and they take half the time on 2 cores.
+measures it: the parity tests then check the sharded env, and its rollouts run on both cores (the compile,
+about half of a batch's time, does not split). The one-device path differs from it only by float32
+rounding: `chunked_vmap` over devices equals `jax.vmap` exactly (tests/test_mjx_devices.py).
 """
 
 from __future__ import annotations
@@ -165,21 +167,38 @@ ARRAYS = ("actions", "probe_obs", "probe_first_obs", "success", "initial_obs", "
 def jax_batch(task: str, backend: str, seed: int = 0) -> dict:
     """One batch through (task, backend): PROBES open-loop probes from gymnasium states + demo episodes.
     MJX runs in a child process over MJX_DEVICES devices (unless this process is already split)."""
-    if backend == "mjx" and jax.device_count() < MJX_DEVICES:
+    if backend == "mjx" and jax.default_backend() == "cpu" and jax.device_count() < MJX_DEVICES:
         return _batch_in_split_child(task, seed)
     return _batch_here(task, backend, seed)
 
 
+_CHILD_FAILURES: dict = {}  # a failed child is not run again by the next test that needs its batch
+REPO = Path(__file__).resolve().parents[1]
+
+
 def _batch_in_split_child(task: str, seed: int) -> dict:
-    code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import fetch_support as fs; "
+    if (task, seed) in _CHILD_FAILURES:
+        raise AssertionError(_CHILD_FAILURES[task, seed])
+    code = (f"import sys; sys.path[:0] = [{str(REPO)!r}, {str(REPO / 'tests')!r}]; import fetch_support as fs; "
             f"fs.save_batch({task!r}, 'mjx', {seed}, sys.argv[1])")
     env = {**os.environ, "JAXPHASE_CPU_DEVICES": str(MJX_DEVICES)}
-    env.pop("XLA_FLAGS", None)  # the package sets its own, with the device count
+    env.pop("JAXPHASE_XLA_FLAGS", None)  # the child needs the package's fusion flag
+    flags = [f for f in env.pop("XLA_FLAGS", "").split() if not f.startswith("--xla_force_host_platform_device_count")]
+    if flags:
+        env["XLA_FLAGS"] = " ".join(flags)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "batch.npz"
-        proc = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, env=env,
-                              timeout=1800)
-        assert proc.returncode == 0, proc.stderr[-3000:]
+        try:
+            proc = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, env=env,
+                                  cwd=REPO, timeout=900)
+            failure = None if proc.returncode == 0 else (
+                f"MJX batch child ({task}) exited {proc.returncode}\nstdout: {proc.stdout[-1000:]}\n"
+                f"stderr: {proc.stderr[-3000:]}")
+        except subprocess.TimeoutExpired as err:
+            failure = f"MJX batch child ({task}) ran past {err.timeout} s\nstderr: {str(err.stderr)[-3000:]}"
+        if failure:
+            _CHILD_FAILURES[task, seed] = failure
+            raise AssertionError(failure)
         with np.load(path) as f:
             out = {k: f[k] for k in ARRAYS}
             out["devices"] = json.loads(str(f["devices"]))
@@ -206,7 +225,7 @@ def _batch_here(task: str, backend: str, seed: int) -> dict:
     use_rule = jnp.arange(PROBES + n) >= PROBES
     out = rollout(physics, goals, jnp.asarray(actions), use_rule)
     devices = {"process": jax.device_count(), "physics": getattr(env.physics, "devices", 1),
-               "observations": len(out[1].sharding.device_set)}
+               "observations": len(out[1].sharding.device_set), "replicated": out[1].sharding.is_fully_replicated}
     first, obs, success = (np.asarray(x) for x in out)
     return {"starts": starts, "actions": actions[:PROBES], "probe_obs": obs[:PROBES], "probe_first_obs": first[:PROBES],
             "success": success[PROBES:], "initial_obs": first, "episode_head": obs[PROBES:, :1], "devices": devices}

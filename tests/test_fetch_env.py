@@ -8,6 +8,7 @@ import pytest
 import envs.fetch  # noqa: F401
 import jax
 import jax.numpy as jnp
+import mujoco
 
 from envs.fetch import rules
 from envs.fetch.config import FetchConfig
@@ -186,3 +187,33 @@ def test_mjx_chunked_batching_under_nested_vmap():
     flat = jax.jit(jax.vmap(env.state_from_physics))(physics, goal)
     np.testing.assert_array_equal(np.asarray(nested.obs).reshape(6, -1), np.asarray(flat.obs))
     assert np.isfinite(np.asarray(flat.obs)).all() and np.abs(np.asarray(flat.obs)).max() > 0.1
+
+
+def _colliding_pairs(model) -> set[frozenset[str]]:
+    """Geom pairs that MuJoCo's contype/conaffinity rule lets collide (not within one body, not both static)."""
+    name = lambda g: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g) or mujoco.mj_id2name(
+        model, mujoco.mjtObj.mjOBJ_BODY, model.geom_bodyid[g])
+    active = [g for g in range(model.ngeom) if model.geom_contype[g] or model.geom_conaffinity[g]]
+    pairs = set()
+    for i, a in enumerate(active):
+        for b in active[i + 1:]:
+            if model.geom_bodyid[a] == model.geom_bodyid[b]:
+                continue
+            if model.body_weldid[model.geom_bodyid[a]] == 0 and model.body_weldid[model.geom_bodyid[b]] == 0:
+                continue
+            ct, ca = model.geom_contype, model.geom_conaffinity
+            if (ct[a] & ca[b]) or (ct[b] & ca[a]):
+                pairs.add(frozenset((name(a), name(b))))
+    return pairs
+
+
+def test_model_edits_let_exactly_the_intended_geom_pairs_collide():
+    """model.py edits 3 and 7: which contacts each simplified model can make."""
+    from envs.fetch.model import build_model
+
+    fingers = ("robot0:r_gripper_finger_link", "robot0:l_gripper_finger_link")
+    both = {frozenset((f, other)) for f in fingers for other in ("object0", "table0")}
+    assert _colliding_pairs(build_model("pick-and-place")) == both | {
+        frozenset(("table0", "object0")), frozenset(("floor0", "object0"))}
+    # Slide: the puck's support cylinder on the table-top plane; its prism meets only the fingers
+    assert _colliding_pairs(build_model("slide")) == both | {frozenset(("table0_top", "object0_support"))}

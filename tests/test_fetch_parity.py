@@ -125,10 +125,13 @@ def test_backends_agree_before_contact(task):
     c = fs.jax_batch(task, "mujoco")
     m = fs.jax_batch(task, "mjx")
     # the MJX batch is sharded over the child's devices (fetch_support): this is the split env against C
-    assert m["devices"]["physics"] >= 2 and m["devices"]["observations"] == m["devices"]["physics"], m["devices"]
+    if jax.default_backend() == "cpu":
+        d = m["devices"]
+        assert d["physics"] >= 2 and d["observations"] == d["physics"] and not d["replicated"], d
     first = np.abs(c["probe_first_obs"] - m["probe_first_obs"]).max()
     assert first < 1e-5, f"same state, different observation: {first:.2e}"  # kinematics agree exactly
-    per_step = np.abs(c["probe_obs"][:, :fs.PROBE_STEPS, 6:9] - m["probe_obs"][:, :fs.PROBE_STEPS, 6:9]).max(axis=(0, 2))
+    grips = (b["probe_obs"][:, :fs.PROBE_STEPS, 6:9] for b in (c, m))
+    per_step = np.abs(next(grips) - next(grips)).max(axis=(0, 2))
     gap = per_step.max()
     print(f"{task}: MJX on {m['devices']['physics']} devices vs MuJoCo C grip over {fs.PROBE_STEPS} steps: "
           f"{gap * 1000:.4f} mm (after steps 1, 5, 10, 20: {np.round(per_step[[0, 4, 9, 19]] * 1000, 4)} mm)")
@@ -140,7 +143,7 @@ def test_backends_agree_before_contact(task):
 # contact (the fingers' boxes on the puck's convex prism) MJX's collisions differ from C's, Slide is chaotic
 # (friction 0.1), and over the same 200 reset seeds versions of the MJX step or model that differ only in
 # float32 rounding, the pre-contact drift or the puck's support gave 0.175 to 0.225 (0.190 as shipped, on
-# 2 devices): about 0.20, 5 points under C, 7-11 under gymnasium. The bound below is what it achieves, with
+# 2 devices): about 0.20, 5 points under C, 6-11 under gymnasium. The bound below is what it achieves, with
 # room for that spread (other CPUs round differently), not the target.
 SUCCESS_TOL = {("pick-and-place", "mujoco"): 0.05, ("pick-and-place", "mjx"): 0.05,
                ("slide", "mujoco"): 0.05, ("slide", "mjx"): 0.15}

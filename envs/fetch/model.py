@@ -8,7 +8,7 @@ with `mujoco.MjSpec`. Every edit, and why (measured in ../shared/spec/fetch.md):
    XML, so the dynamics do not change; only contacts of meshes are dropped.
 3. Collisions are kept only for the object, the two finger boxes, the table box and the floor plane, with
    contype/conaffinity bits chosen so that exactly floor-object, fingers-table, fingers-object and
-   table-object can collide (fingers never touch each other or the floor).
+   table-object can collide (fingers never touch each other or the floor). Slide changes this in edit 7.
 4. The mocap weld's eq_data is set to gymnasium's [0,0,0, 0,0,0, 1, 0,0,0, 1] (its `reset_mocap_welds`).
 5. Solver: Newton with few iterations (1 iteration blows up: the base slide joints have damping 1e11).
    Pick-and-place: 4 iterations, 8 line-search iterations (the spec's measured setting). Slide: 10 and
@@ -19,14 +19,16 @@ with `mujoco.MjSpec`. Every edit, and why (measured in ../shared/spec/fetch.md):
    mesh of the same radius and height, with the cylinder's mass and inertia set explicitly.
 7. Slide only: the puck rests and slides on an invisible plane at the table's top (a second, invisible
    cylinder geom of the puck's size collides with it, the prism only with the fingers), instead of the prism
-   on the table box. Plane-cylinder contacts are exact in both MJX and C, where MJX's convex prism-box
-   contacts differed from C's and cost time. Measured (200 MJX episodes on 2 devices, 1,000 C, same seeds):
-   demonstrator success MJX 0.185 -> 0.220, C 0.242 -> 0.249 (gymnasium 0.287); MJX vs C grip 0.73 ->
-   0.08 mm after 20 steps; the MJX demonstrator rollout 189 -> 260 steps/s. The price: the plane has no
-   edge, so a puck pushed past the table's end (x 1.95 m) slides on instead of falling. Every goal is on
-   the table, so such an episode fails either way unless the demonstrator pushed the puck back, which the
-   real table rules out; the C success (0.242 -> 0.249 over 1,000 episodes) shows no sign of it. The floor
-   collides with nothing in Slide (the puck cannot reach it).
+   on the table box. MJX and C both have a dedicated plane-cylinder collision routine, where MJX's convex
+   prism-box contacts differed from C's. Measured (200 MJX episodes on 2 devices,
+   1,000 C, same seeds; before -> after): MJX vs C grip after 20 steps 0.73 -> 0.07 mm; demonstrator success
+   C 0.242 -> 0.249 (gymnasium 0.287), MJX 0.185 -> 0.190 (0.220 in a first version that still let the floor
+   collide: Slide's MJX rate moves by a few points with any change, see docs/fetch.md); the MJX demonstrator
+   rollout 189 -> 260 steps/s (that first version; one script, one run after the other). The price: the
+   plane has no edge, so a puck pushed off the table (past x 1.95 m or over a side) slides on instead of
+   falling. Every goal is on the table (goal x 1.11-1.71 m), so such an episode fails either way unless the
+   demonstrator pushes the puck back, which the real table rules out; not counted, but the C success did
+   not fall. The floor collides with nothing in Slide (the puck cannot reach it).
 
 Both physics backends (MJX and MuJoCo C) step this same model, so they agree with each other exactly
 before contact; the full gymnasium model is the oracle of the parity tests.
@@ -49,6 +51,7 @@ _BITS = {
     "table0": (4, 1 | 2),
     "floor0": (8, 1),
 }
+FINGER_BIT = _BITS["robot0:r_gripper_finger_link"][0]
 SUPPORT_BITS = (16, 32)  # Slide: the puck's support cylinder and the table-top plane collide (edit 7)
 PRISM_SIDES = 16
 
@@ -123,8 +126,8 @@ def _cylinder_inertia(mass: float, radius: float, half_height: float) -> np.ndar
 def _puck_on_table_plane(spec: mujoco.MjSpec) -> None:
     """Edit 7: the puck's support is an invisible cylinder on an invisible plane at the table's top."""
     puck, table = spec.geom("object0"), spec.geom("table0")
-    puck.contype, puck.conaffinity = _BITS["object0"][0], _BITS["robot0:r_gripper_finger_link"][0]
-    table.contype, table.conaffinity = _BITS["table0"][0], _BITS["robot0:r_gripper_finger_link"][0]
+    puck.contype, puck.conaffinity = _BITS["object0"][0], FINGER_BIT
+    table.contype, table.conaffinity = _BITS["table0"][0], FINGER_BIT
     spec.geom("floor0").contype, spec.geom("floor0").conaffinity = 0, 0
     support, plane = spec.body("object0").add_geom(), spec.worldbody.add_geom()
     support.name, plane.name = "object0_support", "table0_top"
