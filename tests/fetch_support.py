@@ -224,7 +224,7 @@ def _batch_here(task: str, backend: str, seed: int) -> dict:
     actions[:PROBES] = probe_actions(task)
     use_rule = jnp.arange(PROBES + n) >= PROBES
     out = rollout(physics, goals, jnp.asarray(actions), use_rule)
-    devices = {"process": jax.device_count(), "physics": getattr(env.physics, "devices", 1),
+    devices = {"physics": getattr(env.physics, "devices", 1),
                "observations": len(out[1].sharding.device_set), "replicated": out[1].sharding.is_fully_replicated}
     first, obs, success = (np.asarray(x) for x in out)
     return {"starts": starts, "actions": actions[:PROBES], "probe_obs": obs[:PROBES], "probe_first_obs": first[:PROBES],

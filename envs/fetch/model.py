@@ -23,8 +23,9 @@ with `mujoco.MjSpec`. Every edit, and why (measured in ../shared/spec/fetch.md):
    prism-box contacts differed from C's. Measured (200 MJX episodes on 2 devices,
    1,000 C, same seeds; before -> after): MJX vs C grip after 20 steps 0.73 -> 0.07 mm; demonstrator success
    C 0.242 -> 0.249 (gymnasium 0.287), MJX 0.185 -> 0.190 (0.220 in a first version that still let the floor
-   collide: Slide's MJX rate moves by a few points with any change, see docs/fetch.md); the MJX demonstrator
-   rollout 189 -> 260 steps/s (that first version; one script, one run after the other). The price: the
+   collide: Slide's MJX rate moves by a few points with any change, see docs/fetch.md); MJX speed: not
+   established (one rollout A/B gave 189 -> 260 steps/s, but the shipped model later ran that same rollout
+   at 191.5 and 201.6; docs/benchmarks.md). The price: the
    plane has no edge, so a puck pushed off the table (past x 1.95 m or over a side) slides on instead of
    falling. Every goal is on the table (goal x 1.11-1.71 m), so such an episode fails either way unless the
    demonstrator pushes the puck back, which the real table rules out; not counted, but the C success did
