@@ -33,9 +33,9 @@ import mujoco
 
 from envs.fetch import rules
 from envs.fetch.config import FetchConfig
-from envs.fetch.env import Fetch
-from envs.fetch.model import TASKS
-from envs.fetch.physics import PhysicsState
+from envs.fetch.env import GRIPPER_QUAT_DELTA, MOCAP_STEP, Fetch
+from envs.fetch.model import TASKS, build_model
+from envs.fetch.physics import GRIPPER_BODY, PhysicsState
 
 gym.register_envs(gymnasium_robotics)
 
@@ -47,7 +47,13 @@ PROBE_STEPS = 20
 EPISODES = {("pick-and-place", "mujoco"): 200, ("slide", "mujoco"): 1000,
             ("pick-and-place", "mjx"): 200, ("slide", "mjx"): 200}
 GYM_EPISODES = {"pick-and-place": 200, "slide": 600}
-CHUNK = 52          # (PROBES + 200) / 4: four MJX chunks (two per device), no padding
+# MJX chunk size per task, dividing PROBES + 200 over MJX_DEVICES without padding. Pick-and-place puts its
+# probes alone in their chunk: in a chunk shared with demonstrator episodes (grasps, many solver rows) the
+# probes' float32 MJX results differ from C's by 2e-5 to 3e-5 m over 20 steps, against 5e-7 to 6e-7 alone
+# (measured on one device; the cause was not traced: presumably XLA:CPU rounds a bigger batch differently
+# and the solver's discrete stopping rules amplify it; test_backends_agree_before_contact). Slide has no
+# probe held to 1e-5 and keeps 4 big chunks.
+CHUNK = {"pick-and-place": PROBES, "slide": 52}
 MJX_DEVICES = 2     # JAX devices of the MJX child process (one per core on the 2-core CI machine)
 
 
@@ -65,7 +71,7 @@ def gym_physics(g) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @functools.lru_cache(maxsize=None)
 def fetch_env(task: str, backend: str) -> Fetch:
-    return Fetch(FetchConfig(task=task, backend=backend, mjx_chunk=CHUNK))
+    return Fetch(FetchConfig(task=task, backend=backend, mjx_chunk=CHUNK[task]))
 
 
 @functools.lru_cache(maxsize=None)
@@ -89,9 +95,19 @@ def compiled(task: str, backend: str):
     return env, sample, jax.jit(rollout)
 
 
+# Pick-and-place probes whose fingers are held clear of their joint stops (see probe_actions); the others
+# drive the fingers into the stops. Slide's blocked fingers rest on their closed stop in every probe.
+CLEAR_PROBES = tuple(range(PROBES // 2, PROBES))
+FINGERS_CLEAR_AT = 0.025  # finger opening (m) the clear probes hold: mid-way between the stops at 0 and 0.05
+
+
 def probe_actions(task: str, seed: int = 0) -> np.ndarray:
     """(PROBES, HORIZON, 4) smooth open-loop actions that keep the gripper away from the object and,
-    in Slide, lift it off the table first (no contact: the regime where exact parity is expected)."""
+    in Slide, lift it off the table first (no contact: the regime where exact parity is expected).
+
+    The fingers (pick-and-place): in probes 0-3 they follow a sinusoid of +-0.6 and so hit their joint
+    stops; in CLEAR_PROBES the first action moves them to FINGERS_CLEAR_AT and the rest hold them there
+    (ctrl = finger qpos + a[3]), so no joint stop is touched."""
     rng = np.random.default_rng(seed)
     t = np.arange(HORIZON)[None, :, None]
     phase = rng.uniform(0, 2 * np.pi, (PROBES, 1, 4))
@@ -99,7 +115,54 @@ def probe_actions(task: str, seed: int = 0) -> np.ndarray:
     a[..., 2] = 0.5 + 0.3 * np.sin(0.2 * t[..., 0] + phase[..., 2])  # mostly upward
     if TASKS[task].block_gripper:
         a[..., 3] = 0.0
+    else:
+        starts = probe_start_states(task, seed)
+        fingers = _finger_qpos_adr(task)
+        for i in CLEAR_PROBES:
+            a[i, :, 3] = 0.0
+            a[i, 0, 3] = FINGERS_CLEAR_AT - starts[i]["qpos"][fingers].mean()
     return a.astype(np.float32)
+
+
+def _finger_qpos_adr(task: str) -> np.ndarray:
+    m = build_model(task)
+    names = ("robot0:r_gripper_finger_joint", "robot0:l_gripper_finger_joint")
+    return np.array([m.jnt_qposadr[m.joint(n).id] for n in names])
+
+
+def finger_stop_switches(task: str, starts: tuple[dict, ...], actions: np.ndarray) -> np.ndarray:
+    """(PROBES,) how many times, over PROBE_STEPS env steps of MuJoCo C on the simplified model (gymnasium's
+    control law), the set of active finger joint-stop rows changes from one substep to the next. Such a
+    switch is decided by the sign of a distance near 0, which float32 (MJX) and float64 (C) can round
+    apart: the backends' only float32 gap before contact (see test_fetch_parity)."""
+    m = build_model(task)
+    d = mujoco.MjData(m)
+    fingers = {m.joint(n).id for n in ("robot0:r_gripper_finger_joint", "robot0:l_gripper_finger_joint")}
+    adr = _finger_qpos_adr(task)
+    ctrl_qpos = np.array([m.jnt_qposadr[m.actuator_trnid[i, 0]] for i in range(m.nu)], int)
+    low, high = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
+    gripper = m.body(GRIPPER_BODY).id
+    out = np.zeros(len(starts), int)
+    for i, s in enumerate(starts):
+        d.qpos[:], d.qvel[:], d.qacc_warmstart[:] = s["qpos"], s["qvel"], s["warm"]
+        mujoco.mj_forward(m, d)
+        active = None
+        for a in actions[i, :PROBE_STEPS].astype(np.float64):
+            d.mocap_pos[0] = d.xpos[gripper] + MOCAP_STEP * a[:3]
+            quat = d.xquat[gripper] + np.asarray(GRIPPER_QUAT_DELTA)
+            d.mocap_quat[0] = quat / np.linalg.norm(quat)
+            if m.nu:
+                d.ctrl[:] = np.clip(d.qpos[ctrl_qpos] + a[3], low, high)
+            for _ in range(TASKS[task].n_substeps):
+                mujoco.mj_step(m, d)
+                rows = d.efc_type == mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
+                now = frozenset(int(j) for j in d.efc_id[rows] if int(j) in fingers)
+                out[i] += active is not None and now != active
+                active = now
+            if TASKS[task].block_gripper:
+                d.qpos[adr] = 0.0
+                mujoco.mj_forward(m, d)
+    return out
 
 
 @functools.lru_cache(maxsize=None)

@@ -101,12 +101,17 @@ def test_object_stays_on_table_after_reset(task):
 # The issue's targets before contact: grip within 1 mm of gymnasium's, MJX within 1e-5 (m) of MuJoCo C.
 # MJX meets them with envs.fetch.mjx_step (C's -Jdot qvel in the weld rows; plain mjx.step drifted 5.8 mm
 # from C in 20 steps). In float64 the backends agree to 1e-15 m (tests/test_mjx_step.py). The envs run in
-# float32, where MJX's one monolithic Newton solve (C solves the arm and the object as separate islands)
-# lets float32 error in the object's resting contacts move the arm: measured 0.06-0.09 mm (pick-and-place)
-# and 0.07 mm (Slide, its puck on the table-top plane, model.py edit 7; 0.7-1.0 mm with the puck's prism on
-# the table box) after 20 steps.
+# float32 (C steps in float64), where the backends agree to within 1e-5 as long as no joint stop switches
+# on and off: a finger resting on its stop makes its limit row flicker from substep to substep, decided by
+# the sign of a distance near 0 that float32 and float64 round apart, so the two engines switch on
+# different substeps. Measured over 20 steps (2 devices): fingers held clear of their stops (CLEAR_PROBES)
+# 3e-7 to 8e-7 m; fingers driven into their stops 4e-7 to 6e-5 m (pick-and-place), and Slide, whose blocked
+# fingers rest on their closed stop by gymnasium's rules, 4e-6 to 7e-5 m. With joint limits disabled in the
+# model (a one-off diagnostic, one env, probes 1 and 3 of each task) the gap is 4e-7 to 7e-7 m. The probes
+# with resting stops assert 2e-4 m. The probes also need their own MJX chunk (fetch_support.CHUNK).
 GRIP_TOL = {"mujoco": 1e-3, "mjx": 1e-3}
-BACKEND_GRIP_TOL = {"pick-and-place": 2e-4, "slide": 2e-4}
+BACKEND_GRIP_TOL = 1e-5        # the issue's target, for probes whose fingers do not rest on a joint stop
+BACKEND_GRIP_TOL_STOPS = 2e-4  # fingers resting on their stops (the flicker above)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -121,6 +126,22 @@ def test_dynamics_before_contact_match_gymnasium(task, backend):
 
 
 @pytest.mark.parametrize("task", TASKS)
+def test_probe_fingers_rest_on_their_stops_only_where_intended(task):
+    """What splits the probes for the float32 MJX-vs-C bound (MuJoCo C only, ~2 s): in CLEAR_PROBES the
+    finger stops are touched at most once (an impact in the first step, on and off, where the start state
+    has the fingers flying open), in the others the fingers rest on a stop and its row flickers."""
+    starts, actions = fs.probe_start_states(task), fs.probe_actions(task)
+    switches = fs.finger_stop_switches(task, starts, actions)
+    clear = np.isin(np.arange(fs.PROBES), _clear_probes(task))
+    print(f"{task}: finger-stop switches per probe over {fs.PROBE_STEPS} steps: {switches.tolist()}")
+    assert np.all(switches[clear] <= 2) and np.all(switches[~clear] >= 5), switches
+
+
+def _clear_probes(task: str) -> tuple[int, ...]:
+    return () if fs.TASKS[task].block_gripper else fs.CLEAR_PROBES
+
+
+@pytest.mark.parametrize("task", TASKS)
 def test_backends_agree_before_contact(task):
     c = fs.jax_batch(task, "mujoco")
     m = fs.jax_batch(task, "mjx")
@@ -131,11 +152,14 @@ def test_backends_agree_before_contact(task):
     first = np.abs(c["probe_first_obs"] - m["probe_first_obs"]).max()
     assert first < 1e-5, f"same state, different observation: {first:.2e}"  # kinematics agree exactly
     grips = (b["probe_obs"][:, :fs.PROBE_STEPS, 6:9] for b in (c, m))
-    per_step = np.abs(next(grips) - next(grips)).max(axis=(0, 2))
-    gap = per_step.max()
-    print(f"{task}: MJX on {m['devices']['physics']} devices vs MuJoCo C grip over {fs.PROBE_STEPS} steps: "
-          f"{gap * 1000:.4f} mm (after steps 1, 5, 10, 20: {np.round(per_step[[0, 4, 9, 19]] * 1000, 4)} mm)")
-    assert gap < BACKEND_GRIP_TOL[task], f"MJX and MuJoCo C grips differ by {gap * 1000:.3f} mm"
+    per_probe = np.abs(next(grips) - next(grips)).max(axis=(1, 2))
+    clear = np.isin(np.arange(fs.PROBES), _clear_probes(task))
+    where = f"MJX on {m['devices']['physics']} devices vs MuJoCo C grip over {fs.PROBE_STEPS} steps"
+    print(f"{task}: {where}, per probe (mm): {np.round(per_probe * 1000, 5).tolist()}; "
+          f"fingers clear of their stops: probes {np.flatnonzero(clear).tolist()}")
+    if clear.any():
+        assert per_probe[clear].max() < BACKEND_GRIP_TOL, f"fingers clear: {per_probe[clear].max():.2e} m"
+    assert per_probe.max() < BACKEND_GRIP_TOL_STOPS, f"MJX and MuJoCo C grips differ by {per_probe.max():.2e} m"
 
 
 # The issue's target: within 5 points of gymnasium. Met by pick-and-place (both backends) and by Slide on
