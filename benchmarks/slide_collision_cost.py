@@ -6,9 +6,10 @@ Two measurements, side by side in one run:
    default): a finger box against the puck's prism at each `--sides` count (MJX's general convex-convex
    separating-axis routine, `_convex_convex`), and against a box of the puck's size (MJX's box-box routine)
    for scale. Median of `--repeats` calls.
-2. The Slide MJX env step (20 substeps) at batch `--batch` on one device, each in a fresh process: the
-   shipped model, and the same model with the puck's prism made collision-free (no finger-puck contacts:
-   not a usable model, only the cost of those two pairs).
+2. The Slide MJX env step (20 substeps, the slide demonstrator acting, from `--batch` resets) on one
+   device, each in a fresh process: the shipped model, and the same model with the puck's prism made
+   collision-free (no finger-puck contacts: not a usable model, only the cost of those two pairs). The
+   first call (compile and one step) is apart; then the median of `--steps` steps.
 
     python benchmarks/slide_collision_cost.py
 """
@@ -73,30 +74,26 @@ def collision_times(sides: list[int], pairs: int, repeats: int) -> dict:
 def step_speed(prism_collides: bool, batch: int, steps: int) -> dict:
     import envs.fetch  # noqa: F401  (XLA flag)
     import jax
-    import jax.numpy as jnp
-    import mujoco
 
+    from envs.fetch import rules
+    from envs.fetch.config import FetchConfig
+    from envs.fetch.env import Fetch
     from envs.fetch.model import build_model
-    from envs.fetch.physics import MjxPhysics, PhysicsState
 
-    model = build_model("slide")
+    model = build_model("slide")  # cached: the env below steps this same (edited) model
     if not prism_collides:
         g = model.geom("object0").id
         model.geom_contype[g] = model.geom_conaffinity[g] = 0
-    physics = MjxPhysics(model, 20, block_gripper=True, devices=1)
-    d = mujoco.MjData(model)
-    mujoco.mj_forward(model, d)
-    tile = lambda x: jnp.tile(jnp.asarray(x, jnp.float32), (batch, 1))  # noqa: E731
-    state = PhysicsState(tile(d.qpos), tile(d.qvel), tile(d.qacc_warmstart))
-    mocap_pos, mocap_quat, ctrl = tile(d.mocap_pos[0]), tile(d.mocap_quat[0]), jnp.zeros((batch, 0), jnp.float32)
-    step = jax.jit(jax.vmap(lambda s, p, q, c: physics.step(s, p, q, c)[0]))
+    env = Fetch(FetchConfig(task="slide", backend="mjx", mjx_devices=1))
+    state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
+    step = jax.jit(lambda s: jax.vmap(env.step)(s, rules.RULES["slide"](s.obs)))
     t0 = time.perf_counter()
-    state = jax.block_until_ready(step(state, mocap_pos, mocap_quat, ctrl))
+    state = jax.block_until_ready(step(state))
     compile_s = time.perf_counter() - t0
     ts = []
     for _ in range(steps):
         t0 = time.perf_counter()
-        state = jax.block_until_ready(step(state, mocap_pos, mocap_quat, ctrl))
+        state = jax.block_until_ready(step(state))
         ts.append(time.perf_counter() - t0)
     return {"steps_per_s": batch / float(np.median(ts)), "compile_s": compile_s}
 

@@ -35,7 +35,7 @@ from envs.fetch import rules
 from envs.fetch.config import FetchConfig
 from envs.fetch.env import GRIPPER_QUAT_DELTA, MOCAP_STEP, Fetch
 from envs.fetch.model import TASKS, build_model
-from envs.fetch.physics import GRIPPER_BODY, PhysicsState
+from envs.fetch.physics import FINGER_JOINTS, GRIPPER_BODY, PhysicsState
 
 gym.register_envs(gymnasium_robotics)
 
@@ -98,7 +98,7 @@ def compiled(task: str, backend: str):
 # Pick-and-place probes whose fingers are held clear of their joint stops (see probe_actions); the others
 # drive the fingers into the stops. Slide's blocked fingers rest on their closed stop in every probe.
 CLEAR_PROBES = tuple(range(PROBES // 2, PROBES))
-FINGERS_CLEAR_AT = 0.025  # finger opening (m) the clear probes hold: mid-way between the stops at 0 and 0.05
+FINGERS_CLEAR_AT = 0.025  # finger joint position (m) the clear probes hold: mid-way between its stops, 0 and 0.05
 
 
 def probe_actions(task: str, seed: int = 0) -> np.ndarray:
@@ -107,7 +107,8 @@ def probe_actions(task: str, seed: int = 0) -> np.ndarray:
 
     The fingers (pick-and-place): in probes 0-3 they follow a sinusoid of +-0.6 and so hit their joint
     stops; in CLEAR_PROBES the first action moves them to FINGERS_CLEAR_AT and the rest hold them there
-    (ctrl = finger qpos + a[3]), so no joint stop is touched."""
+    (ctrl = finger qpos + a[3]), so no joint stop is touched after the first step (where a start state
+    with the fingers flying open hits the open stop once)."""
     rng = np.random.default_rng(seed)
     t = np.arange(HORIZON)[None, :, None]
     phase = rng.uniform(0, 2 * np.pi, (PROBES, 1, 4))
@@ -126,18 +127,17 @@ def probe_actions(task: str, seed: int = 0) -> np.ndarray:
 
 def _finger_qpos_adr(task: str) -> np.ndarray:
     m = build_model(task)
-    names = ("robot0:r_gripper_finger_joint", "robot0:l_gripper_finger_joint")
-    return np.array([m.jnt_qposadr[m.joint(n).id] for n in names])
+    return np.array([m.jnt_qposadr[m.joint(n).id] for n in FINGER_JOINTS])
 
 
 def finger_stop_switches(task: str, starts: tuple[dict, ...], actions: np.ndarray) -> np.ndarray:
     """(PROBES,) how many times, over PROBE_STEPS env steps of MuJoCo C on the simplified model (gymnasium's
-    control law), the set of active finger joint-stop rows changes from one substep to the next. Such a
-    switch is decided by the sign of a distance near 0, which float32 (MJX) and float64 (C) can round
-    apart: the backends' only float32 gap before contact (see test_fetch_parity)."""
+    control law, its float64 state carried between steps), the set of active finger joint-stop rows changes
+    from one substep to the next. Such a switch is decided by the sign of a distance near 0, which float32
+    (MJX) and float64 (C) can round apart (see test_fetch_parity)."""
     m = build_model(task)
     d = mujoco.MjData(m)
-    fingers = {m.joint(n).id for n in ("robot0:r_gripper_finger_joint", "robot0:l_gripper_finger_joint")}
+    fingers = {m.joint(n).id for n in FINGER_JOINTS}
     adr = _finger_qpos_adr(task)
     ctrl_qpos = np.array([m.jnt_qposadr[m.actuator_trnid[i, 0]] for i in range(m.nu)], int)
     low, high = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
@@ -147,7 +147,7 @@ def finger_stop_switches(task: str, starts: tuple[dict, ...], actions: np.ndarra
         d.qpos[:], d.qvel[:], d.qacc_warmstart[:] = s["qpos"], s["qvel"], s["warm"]
         mujoco.mj_forward(m, d)
         active = None
-        for a in actions[i, :PROBE_STEPS].astype(np.float64):
+        for a in np.clip(actions[i, :PROBE_STEPS].astype(np.float64), -1.0, 1.0):
             d.mocap_pos[0] = d.xpos[gripper] + MOCAP_STEP * a[:3]
             quat = d.xquat[gripper] + np.asarray(GRIPPER_QUAT_DELTA)
             d.mocap_quat[0] = quat / np.linalg.norm(quat)
@@ -165,8 +165,12 @@ def finger_stop_switches(task: str, starts: tuple[dict, ...], actions: np.ndarra
     return out
 
 
-@functools.lru_cache(maxsize=None)
 def probe_start_states(task: str, seed: int = 0) -> tuple[dict, ...]:
+    return _probe_start_states(task, seed)  # one cache entry per (task, seed), however it is called
+
+
+@functools.lru_cache(maxsize=None)
+def _probe_start_states(task: str, seed: int) -> tuple[dict, ...]:
     """PROBES gymnasium states: a reset, a few random actions (so the arm moves: non-zero velocities), then
     the object put back at rest out of the gripper's way (far -y corner), and gymnasium's observation there
     (after mj_forward, i.e. the kinematics of the current qpos, as after a reset). Slide's blocked gripper
