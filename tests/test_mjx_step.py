@@ -6,6 +6,8 @@ themselves run float32, and tests/test_fetch_parity.py checks the backends there
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 import envs.fetch  # noqa: F401  (sets the XLA flag before JAX starts)
@@ -61,7 +63,8 @@ def test_mujoco_c_reference_acceleration_has_the_velocity_product_term():
             dr = lambda eps: jax.jvp(r, (eps,), (1.0,))[1]  # noqa: E731
             np.testing.assert_allclose(np.asarray(jax.jvp(dr, (0.0,), (1.0,))[1]), jdot_qvel, rtol=0, atol=1e-6)
             if seed == 0:  # the general path (jvp through MJX's full kinematics), used for other equalities
-                general = mjx_step.equality_velocity_product(mjx.put_model(model), mjx.put_data(model, c), chains=None)
+                general = jax.jit(functools.partial(mjx_step.equality_velocity_product, chains=None))(
+                    mjx.put_model(model), mjx.put_data(model, c))  # jit: 19 s, against 38 s op by op
                 np.testing.assert_allclose(np.asarray(general), jdot_qvel, rtol=0, atol=1e-6)
 
 
