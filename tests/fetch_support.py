@@ -35,7 +35,7 @@ from envs.fetch import rules
 from envs.fetch.config import FetchConfig
 from envs.fetch.env import GRIPPER_QUAT_DELTA, MOCAP_STEP, Fetch
 from envs.fetch.model import TASKS, build_model
-from envs.fetch.physics import FINGER_JOINTS, GRIPPER_BODY, PhysicsState
+from envs.fetch.physics import FINGER_JOINTS, GRIPPER_BODY, PhysicsState, _Indices
 
 gym.register_envs(gymnasium_robotics)
 
@@ -126,8 +126,7 @@ def probe_actions(task: str, seed: int = 0) -> np.ndarray:
 
 
 def _finger_qpos_adr(task: str) -> np.ndarray:
-    m = build_model(task)
-    return np.array([m.jnt_qposadr[m.joint(n).id] for n in FINGER_JOINTS])
+    return _Indices(build_model(task)).finger_qpos
 
 
 def finger_stop_switches(task: str, starts: tuple[dict, ...], actions: np.ndarray) -> np.ndarray:

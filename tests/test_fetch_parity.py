@@ -101,14 +101,14 @@ def test_object_stays_on_table_after_reset(task):
 # The targets before contact: grip within 1 mm of gymnasium's, MJX within 1e-5 (m) of MuJoCo C.
 # MJX meets them with envs.fetch.mjx_step (C's -Jdot qvel in the weld rows; plain mjx.step drifted 5.8 mm
 # from C in 20 steps). In float64 the backends agree to 1e-15 m (tests/test_mjx_step.py). The envs run in
-# float32 (C steps in float64), where the backends agree to within 1e-5 as long as no joint stop switches
-# on and off (and the probes have an MJX chunk of their own, fetch_support.CHUNK): a finger resting on its stop makes its limit row flicker from substep to substep, decided by
-# the sign of a distance near 0 that float32 and float64 round apart, so the two engines switch on
-# different substeps. Measured over 20 steps (2 devices): fingers held clear of their stops (CLEAR_PROBES)
-# 3e-7 to 8e-7 m; fingers driven into their stops 4e-7 to 6e-5 m (pick-and-place), and Slide, whose blocked
-# fingers rest on their closed stop by gymnasium's rules, 4e-6 to 7e-5 m. With joint limits disabled in the
-# model (a one-off diagnostic, one env, probes 1 and 3 of each task) the gap is 4e-7 to 7e-7 m. The probes
-# with resting stops assert 2e-4 m.
+# float32 (C steps in float64), where the backends agree to within 1e-5 as long as no joint stop switches on and off
+# (and the probes have an MJX chunk of their own, fetch_support.CHUNK): a finger resting on its stop makes its limit
+# row flicker from substep to substep, decided by the sign of a distance near 0 that float32 and float64 round
+# apart, so the two engines switch on different substeps. Measured over 20 steps (2 devices): fingers held clear of
+# their stops (CLEAR_PROBES) 3e-7 to 8e-7 m; fingers driven into their stops 4e-7 to 6e-5 m (pick-and-place), and
+# Slide, whose blocked fingers rest on their closed stop by gymnasium's rules, 4e-6 to 7e-5 m. With joint limits
+# disabled in the model (a one-off diagnostic, one env, probes 1 and 3 of each task) the gap is 4e-7 to 7e-7 m. The
+# probes with resting stops assert 2e-4 m.
 GRIP_TOL = {"mujoco": 1e-3, "mjx": 1e-3}
 BACKEND_GRIP_TOL = 1e-5        # the target, for probes whose fingers do not rest on a joint stop
 BACKEND_GRIP_TOL_STOPS = 2e-4  # fingers resting on their stops (the flicker above)

@@ -31,8 +31,9 @@ with `mujoco.MjSpec`. Every edit, and why (measured in ../shared/spec/fetch.md):
    demonstrator pushes the puck back, which the real table rules out; not counted, but the C success did
    not fall. The floor collides with nothing in Slide (the puck cannot reach it).
 
-Both physics backends (MJX and MuJoCo C) step this same model, so they agree with each other exactly
-before contact; the full gymnasium model is the oracle of the parity tests.
+Both physics backends (MJX and MuJoCo C) step this same model: before contact they agree to 1e-15 m in
+float64, and in float32 to 1e-6 m unless a finger rests on its joint stop (docs/fetch.md); the full gymnasium
+model is the oracle of the parity tests.
 """
 
 from __future__ import annotations
