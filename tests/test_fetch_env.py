@@ -212,8 +212,13 @@ def test_model_edits_let_exactly_the_intended_geom_pairs_collide():
     from envs.fetch.model import build_model
 
     fingers = ("robot0:r_gripper_finger_link", "robot0:l_gripper_finger_link")
-    both = {frozenset((f, other)) for f in fingers for other in ("object0", "table0")}
-    assert _colliding_pairs(build_model("pick-and-place")) == both | {
+    pairs = lambda table: {frozenset((f, other)) for f in fingers for other in ("object0", table)}  # noqa: E731
+    assert _colliding_pairs(build_model("pick-and-place")) == pairs("table0") | {
         frozenset(("table0", "object0")), frozenset(("floor0", "object0"))}
-    # Slide: the puck's support cylinder on the table-top plane; its prism meets only the fingers
-    assert _colliding_pairs(build_model("slide")) == both | {frozenset(("table0_top", "object0_support"))}
+    # Slide: the puck (gymnasium's cylinder) and the fingers on the table-top plane; the table box meets nothing
+    slide = build_model("slide")
+    assert _colliding_pairs(slide) == pairs("table0_top") | {frozenset(("table0_top", "object0"))}
+    # edit 1: the fingers keep gymnasium's 1 mm margin in Slide only; nothing else has one
+    margins = {slide.geom(g).name: float(slide.geom_margin[g]) for g in range(slide.ngeom) if slide.geom_margin[g]}
+    assert margins == {f: 0.001 for f in fingers}
+    assert not build_model("pick-and-place").geom_margin.any()

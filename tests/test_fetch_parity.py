@@ -106,7 +106,7 @@ def test_object_stays_on_table_after_reset(task):
 # row flicker from substep to substep, decided by the sign of a distance near 0 that float32 and float64 round
 # apart, so the two engines switch on different substeps. Measured over 20 steps (2 devices): fingers held clear of
 # their stops (CLEAR_PROBES) 3e-7 to 8e-7 m; fingers driven into their stops 4e-7 to 6e-5 m (pick-and-place), and
-# Slide, whose blocked fingers rest on their closed stop by gymnasium's rules, 4e-6 to 7e-5 m. With joint limits
+# Slide, whose blocked fingers rest on their closed stop by gymnasium's rules, 3e-6 to 4e-5 m. With joint limits
 # disabled in the model (a one-off diagnostic, one env, probes 1 and 3 of each task) the gap is 4e-7 to 7e-7 m. The
 # probes with resting stops assert 2e-4 m.
 GRIP_TOL = {"mujoco": 1e-3, "mjx": 1e-3}
@@ -162,15 +162,13 @@ def test_backends_agree_before_contact(task):
     assert per_probe.max() < BACKEND_GRIP_TOL_STOPS, f"MJX and MuJoCo C grips differ by {per_probe.max():.2e} m"
 
 
-# The issue's target: within 5 points of gymnasium. Met by pick-and-place (both backends) and by Slide on
-# MuJoCo C (0.249 over 1,000 episodes against 0.287 over 600). Not met by Slide on MJX: after the first
-# contact (the fingers' boxes on the puck's convex prism) MJX's collisions differ from C's, Slide is chaotic
-# (friction 0.1), and over the same 200 reset seeds versions of the MJX step or model that differ only in
-# float32 rounding, the pre-contact drift or the puck's support gave 0.175 to 0.225 (0.190 as shipped, on
-# 2 devices): about 0.20, 5 points under C, 6-11 under gymnasium. The bound below is what it achieves, with
-# room for that spread (other CPUs round differently), not the target.
+# The issue's target: within 5 points of gymnasium, asserted for every task and backend. Slide is chaotic
+# (friction 0.1) and its rate moves by a few points with any change of rounding: measured on this machine
+# (2026-12-15, the true-cylinder puck and the fingers' 1 mm margin of envs/fetch/model.py edits 1 and 6):
+# MuJoCo C 0.257 over these 1,000 episodes, MJX 0.275 over these 200 (2 devices), gymnasium 0.287 over 600
+# (0.275 over 2,000 other seeds); on another 416 seeds, paired, C 0.226 and MJX 0.212.
 SUCCESS_TOL = {("pick-and-place", "mujoco"): 0.05, ("pick-and-place", "mjx"): 0.05,
-               ("slide", "mujoco"): 0.05, ("slide", "mjx"): 0.15}
+               ("slide", "mujoco"): 0.05, ("slide", "mjx"): 0.05}
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -3,33 +3,40 @@
 The XML and meshes are read from the installed gymnasium-robotics package (nothing is copied) and edited
 with `mujoco.MjSpec`. Every edit, and why (measured in ../shared/spec/fetch.md):
 
-1. margin = gap = 0 on every geom: `mjx.put_model` does not implement plane/mesh margins.
+1. margin = gap = 0 on every geom, except Slide's finger boxes, which keep gymnasium's 1 mm: `mjx.put_model`
+   does not implement mesh margins, and MJX's box-box routine ignores margins (a finger box 0.5 mm above a
+   box: no contact in MJX, 0.5 mm in C), so pick-and-place (fingers on a box object) has none. In Slide the
+   fingers meet the puck (a cylinder, `mjx_colliders.py`) and the table-top plane of edit 7 (plane-box, whose
+   MJX routine `mjx_colliders.py` replaces with one that keeps C's contacts within the margin). Why keep it:
+   zeroing every margin took the Slide demonstrator's success from 0.257 to 0.227 on gymnasium's full model
+   (MuJoCo C, 2,000 episodes), and keeping the margin on the finger-puck pairs alone did not restore it
+   (docs/fetch.md).
 2. Every mesh geom becomes visual only (contype = conaffinity = 0). Body inertias are explicit in the
    XML, so the dynamics do not change; only contacts of meshes are dropped.
 3. Collisions are kept only for the object, the two finger boxes, the table box and the floor plane, with
    contype/conaffinity bits chosen so that exactly floor-object, fingers-table, fingers-object and
-   table-object can collide (fingers never touch each other or the floor). Slide changes this in edit 7.
+   table-object can collide (fingers never touch each other or the floor). Slide changes the table's
+   pairs in edit 7.
 4. The mocap weld's eq_data is set to gymnasium's [0,0,0, 0,0,0, 1, 0,0,0, 1] (its `reset_mocap_welds`).
 5. Solver: Newton with few iterations (1 iteration blows up: the base slide joints have damping 1e11).
    Pick-and-place: 4 iterations, 8 line-search iterations (the spec's measured setting). Slide: 10 and
    10: with 4 the under-converged friction changes the push (measured with the slide demonstrator in
    MuJoCo C over 512 episodes: final success 0.17 at 4 iterations, 0.24 at 6, 0.28 at 8 to 100, gymnasium
    0.27 over 400 episodes; gymnasium's full model forced to 4 iterations drops to 0.09).
-6. Slide only: MJX has no cylinder-box collision, so the puck's cylinder becomes a 16-sided convex prism
-   mesh of the same radius and height, with the cylinder's mass and inertia set explicitly.
-7. Slide only: the puck rests and slides on an invisible plane at the table's top (a second, invisible
-   cylinder geom of the puck's size collides with it, the prism only with the fingers), instead of the prism
-   on the table box. MJX and C both have a dedicated plane-cylinder collision routine, where MJX's convex
-   prism-box contacts differed from C's. Measured (200 MJX episodes on 2 devices,
-   1,000 C, same seeds; before -> after): MJX vs C grip after 20 steps 0.73 -> 0.07 mm; demonstrator success
-   C 0.242 -> 0.249 (gymnasium 0.287), MJX 0.185 -> 0.190 (0.220 in a first version that still let the floor
-   collide: Slide's MJX rate moves by a few points with any change, see docs/fetch.md); MJX speed: not
-   established (one rollout A/B gave 189 -> 260 steps/s, but the shipped model later ran that same rollout
-   at 191.5 and 201.6; docs/benchmarks.md). The price: the
-   plane has no edge, so a puck pushed off the table (past x 1.95 m or over a side) slides on instead of
-   falling. Every goal is on the table (goal x 1.11-1.71 m), so such an episode fails either way unless the
-   demonstrator pushes the puck back, which the real table rules out; not counted, but the C success did
-   not fall. The floor collides with nothing in Slide (the puck cannot reach it).
+6. Slide only: the puck stays gymnasium's cylinder. MJX 3.11 has no cylinder-box collision, so
+   `envs/fetch/mjx_colliders.py` adds one to MJX's table (MuJoCo C has its own). Until 2026-12-15 the puck
+   was a 16-sided convex prism mesh here, and MJX's general convex routine for the two finger-prism pairs
+   took about half of Slide's MJX step (docs/benchmarks.md).
+7. Slide only: the puck and the fingers meet an invisible plane at the table's top instead of the table
+   box, which collides with nothing: MJX and C have dedicated plane-cylinder routines (MJX has no
+   cylinder-box one with more than one contact), and the plane-box one keeps the fingers' margin (edit 1).
+   Measured with the earlier prism puck (200 MJX episodes on 2 devices, 1,000 C, same seeds; table box ->
+   plane for the puck): MJX vs C grip after 20 steps 0.73 -> 0.07 mm; demonstrator success C 0.242 ->
+   0.249, MJX 0.185 -> 0.190. The price: the plane has no edge, so a puck pushed off the table (past x
+   1.95 m or over a side) slides on instead of falling, and the fingers cannot pass below the table's top
+   beyond its edge. Every goal is on the table (goal x 1.11-1.71 m), so such an episode fails either way
+   unless the demonstrator pushes the puck back, which the real table rules out; not counted. The floor
+   collides with nothing in Slide (the puck cannot reach it).
 
 Both physics backends (MJX and MuJoCo C) step this same model: before contact they agree to 1e-15 m in
 float64, and in float32 to 1e-6 m unless a finger rests on its joint stop (docs/fetch.md); the full gymnasium
@@ -43,7 +50,6 @@ import functools
 import os
 
 import mujoco
-import numpy as np
 
 # collision bits: object 1, fingers 2, table 4, floor 8 (see edit 3)
 _BITS = {
@@ -54,8 +60,7 @@ _BITS = {
     "floor0": (8, 1),
 }
 FINGER_BIT = _BITS["robot0:r_gripper_finger_link"][0]
-SUPPORT_BITS = (16, 32)  # Slide: the puck's support cylinder and the table-top plane collide (edit 7)
-PRISM_SIDES = 16
+PLANE_BITS = (16, 32)  # Slide: the puck's extra contype bit and the table-top plane's (edit 7)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,48 +113,31 @@ def assets_dir() -> str:
     return os.path.join(os.path.dirname(spec.origin), "envs", "assets", "fetch")
 
 
-def _prism_mesh(spec: mujoco.MjSpec, radius: float, half_height: float) -> str:
-    angles = 2.0 * np.pi * np.arange(PRISM_SIDES) / PRISM_SIDES
-    ring = np.stack([radius * np.cos(angles), radius * np.sin(angles)], -1)
-    verts = np.concatenate([np.c_[ring, np.full(PRISM_SIDES, -half_height)],
-                            np.c_[ring, np.full(PRISM_SIDES, half_height)]])
-    mesh = spec.add_mesh()
-    mesh.name = "object0_prism"
-    mesh.uservert = verts.reshape(-1).tolist()
-    return mesh.name
-
-
-def _cylinder_inertia(mass: float, radius: float, half_height: float) -> np.ndarray:
-    h = 2.0 * half_height
-    side = mass * (3.0 * radius**2 + h**2) / 12.0
-    return np.array([side, side, 0.5 * mass * radius**2])
-
-
-def _puck_on_table_plane(spec: mujoco.MjSpec) -> None:
-    """Edit 7: the puck's support is an invisible cylinder on an invisible plane at the table's top."""
+def _table_top_plane(spec: mujoco.MjSpec, finger_margin: float) -> None:
+    """Edits 1 and 7 (Slide): the puck and the fingers meet an invisible plane at the table's top instead of
+    the table box, which collides with nothing; the fingers keep gymnasium's margin."""
     puck, table = spec.geom("object0"), spec.geom("table0")
-    puck.contype, puck.conaffinity = _BITS["object0"][0], FINGER_BIT
-    table.contype, table.conaffinity = _BITS["table0"][0], FINGER_BIT
+    fingers = [spec.geom(name) for name in _BITS if "finger" in name]
+    for finger in fingers:
+        finger.margin = finger_margin
+    puck.contype, puck.conaffinity = _BITS["object0"][0] | PLANE_BITS[0], FINGER_BIT | PLANE_BITS[1]
+    table.contype = table.conaffinity = 0
     spec.geom("floor0").contype, spec.geom("floor0").conaffinity = 0, 0
-    support, plane = spec.body("object0").add_geom(), spec.worldbody.add_geom()
-    support.name, plane.name = "object0_support", "table0_top"
-    support.type, plane.type = mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_PLANE
-    support.size = [float(puck.size[0]), float(puck.size[1]), 0.0]
-    support.mass = 0.0  # the body's inertia is explicit (edit 6)
+    plane = spec.worldbody.add_geom()
+    plane.name, plane.type = "table0_top", mujoco.mjtGeom.mjGEOM_PLANE
     top = spec.body("table0").pos[2] + table.pos[2] + table.size[2]
     plane.pos = [spec.body("table0").pos[0], spec.body("table0").pos[1], top]
     plane.size = [float(table.size[0]), float(table.size[1]), 0.05]  # drawing only: a plane collides everywhere
-    for geom, like in ((support, puck), (plane, table)):
-        geom.friction, geom.solref, geom.solimp, geom.condim = like.friction, like.solref, like.solimp, like.condim
-        geom.margin = geom.gap = 0.0
-        geom.rgba, geom.group = [0.0, 0.0, 0.0, 0.0], 3
-    support.contype, support.conaffinity = SUPPORT_BITS
-    plane.contype, plane.conaffinity = SUPPORT_BITS[::-1]
+    plane.friction, plane.solref, plane.solimp, plane.condim = table.friction, table.solref, table.solimp, table.condim
+    plane.margin = plane.gap = 0.0
+    plane.rgba, plane.group = [0.0, 0.0, 0.0, 0.0], 3
+    plane.contype, plane.conaffinity = PLANE_BITS[1], PLANE_BITS[0] | FINGER_BIT
 
 
 def build_spec(task: TaskSpec) -> mujoco.MjSpec:
     """gymnasium's XML for `task` with the edits of this module's docstring applied (not yet compiled)."""
     spec = mujoco.MjSpec.from_file(os.path.join(assets_dir(), task.xml))
+    finger_margin = float(spec.geom("robot0:r_gripper_finger_link").margin)
     for geom in spec.geoms:
         geom.margin = 0.0
         geom.gap = 0.0
@@ -161,19 +149,7 @@ def build_spec(task: TaskSpec) -> mujoco.MjSpec:
         else:
             geom.contype, geom.conaffinity = 0, 0
     if task.name == "slide":
-        puck = spec.geom("object0")
-        radius, half_height = float(puck.size[0]), float(puck.size[1])
-        mass = float(puck.mass)
-        puck.type = mujoco.mjtGeom.mjGEOM_MESH
-        puck.meshname = _prism_mesh(spec, radius, half_height)
-        body = spec.body("object0")
-        body.explicitinertial = True
-        body.mass = mass
-        body.ipos = [0.0, 0.0, 0.0]
-        body.iquat = [1.0, 0.0, 0.0, 0.0]
-        body.inertia = _cylinder_inertia(mass, radius, half_height).tolist()
-    if task.name == "slide":
-        _puck_on_table_plane(spec)
+        _table_top_plane(spec, finger_margin)
     for eq in spec.equalities:
         eq.data = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1]
     spec.option.solver = mujoco.mjtSolver.mjSOL_NEWTON

@@ -236,7 +236,8 @@ class MjxPhysics:
         with contextlib.redirect_stdout(io.StringIO()):  # "Failed to import warp" on CPU
             from mujoco import mjx
             from mujoco.mjx._src import support
-        from envs.fetch import mjx_step
+        from envs.fetch import mjx_colliders, mjx_step
+        mjx_colliders.register()  # Slide's puck and the fingers' margin (envs/fetch/model.py, edits 1 and 6)
         self._mjx, self._support = mjx, support
         # MuJoCo C's equality rows (see envs/fetch/mjx_step.py); False gives plain mjx.step, for comparison
         self._substep = mjx_step.make_step(model) if c_equality else mjx.step
