@@ -24,7 +24,7 @@ SHAPES = ("cylinder", "prism16", "prism8")
 
 def _prism_spec(sides: int):
     """`model.build_spec` with Slide's puck made a `sides`-gon prism mesh (the cylinder's size, mass and
-    inertia): the model before `mjx_colliders.py`."""
+    inertia) and no margins: the puck of the model before `mjx_colliders.py`."""
     import mujoco
     import numpy as np
 
@@ -50,6 +50,8 @@ def _prism_spec(sides: int):
         body.ipos, body.iquat = [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]
         side = mass * (3.0 * radius**2 + (2.0 * half_height) ** 2) / 12.0
         body.inertia = [side, side, 0.5 * mass * radius**2]
+        for geom in spec.geoms:  # MJX has no mesh margins: the fingers' 1 mm (edit 1) goes, as it did then
+            geom.margin = 0.0
         return spec
 
     return build_spec
