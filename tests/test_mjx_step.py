@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+import pytest
 
 import envs.fetch  # noqa: F401  (sets the XLA flag before JAX starts)
 import jax
@@ -19,7 +20,7 @@ import fetch_support as fs
 from envs.fetch import mjx_step
 from envs.fetch.env import GRIPPER_QUAT_DELTA, MOCAP_STEP
 from envs.fetch.model import build_model
-from envs.fetch.physics import GRIP_SITE, GRIPPER_BODY, MjxPhysics, PhysicsState
+from envs.fetch.physics import FINGER_JOINTS, GRIP_SITE, GRIPPER_BODY, MjxPhysics, PhysicsState
 
 TASK = "pick-and-place"
 
@@ -83,13 +84,18 @@ def _weld_jacobian(model: mujoco.MjModel, c: mujoco.MjData, eps: float) -> np.nd
     return jac[:6]
 
 
-def test_mjx_physics_follows_mujoco_c_over_20_env_steps_in_float64():
+@pytest.mark.parametrize("task", ["pick-and-place", "slide"])
+def test_mjx_physics_follows_mujoco_c_over_20_env_steps_in_float64(task):
     """The parity probe of test_fetch_parity (a gymnasium state with the arm moving, smooth open-loop
-    actions, fingers actuated), stepped by MjxPhysics and by MuJoCo C with gymnasium's control law."""
-    model = build_model(TASK)
-    start = fs.probe_start_states(TASK)[1]
-    actions = fs.probe_actions(TASK)[1, :fs.PROBE_STEPS].astype(np.float64)
-    ctrl_qpos = np.array([model.jnt_qposadr[model.actuator_trnid[i, 0]] for i in range(model.nu)])
+    actions; pick-and-place's fingers actuated, Slide's blocked: reset to 0 after each step, as gymnasium
+    does), stepped by MjxPhysics and by MuJoCo C with gymnasium's control law. In both the fingers rest on
+    their stops, whose rows flicker: the float32 gap of test_fetch_parity, which float64 does not have."""
+    model = build_model(task)
+    block = fs.TASKS[task].block_gripper
+    start = fs.probe_start_states(task)[1]
+    actions = fs.probe_actions(task)[1, :fs.PROBE_STEPS].astype(np.float64)
+    fingers = [model.jnt_qposadr[model.joint(n).id] for n in FINGER_JOINTS]
+    ctrl_qpos = np.array([model.jnt_qposadr[model.actuator_trnid[i, 0]] for i in range(model.nu)], dtype=int)
     low, high = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
     gripper, grip_site = model.body(GRIPPER_BODY).id, model.site(GRIP_SITE).id
     delta = np.asarray(GRIPPER_QUAT_DELTA)
@@ -104,10 +110,13 @@ def test_mjx_physics_follows_mujoco_c_over_20_env_steps_in_float64():
         c.mocap_quat[0] = quat / np.linalg.norm(quat)
         c.ctrl[:] = np.clip(c.qpos[ctrl_qpos] + a[3], low, high)
         mujoco.mj_step(model, c, 20)
+        if block:
+            c.qpos[fingers] = 0.0
+            mujoco.mj_forward(model, c)
         theirs.append(c.site_xpos[grip_site].copy())
 
     with jax.enable_x64(True):
-        physics = MjxPhysics(model, 20, block_gripper=False)
+        physics = MjxPhysics(model, 20, block_gripper=block)
 
         @jax.jit
         def rollout(state, actions):
@@ -127,6 +136,6 @@ def test_mjx_physics_follows_mujoco_c_over_20_env_steps_in_float64():
         ours = np.asarray(rollout(state, jnp.asarray(actions)))
     gap = np.abs(ours - np.array(theirs)).max()
     moved = np.abs(np.array(theirs)[-1] - np.array(theirs)[0]).max()
-    print(f"MJX (mjx_step) vs MuJoCo C, float64, {fs.PROBE_STEPS} steps: {gap:.2e} m (grip moved {moved:.3f} m)")
+    print(f"{task}: MJX (mjx_step) vs MuJoCo C, float64, {fs.PROBE_STEPS} steps: {gap:.2e} m (grip moved {moved:.3f} m)")
     assert moved > 0.05
     assert gap < 1e-9
