@@ -136,6 +136,7 @@ def test_mjx_physics_follows_mujoco_c_over_20_env_steps_in_float64(task):
         ours = np.asarray(rollout(state, jnp.asarray(actions)))
     gap = np.abs(ours - np.array(theirs)).max()
     moved = np.abs(np.array(theirs)[-1] - np.array(theirs)[0]).max()
-    print(f"{task}: MJX (mjx_step) vs MuJoCo C, float64, {fs.PROBE_STEPS} steps: {gap:.2e} m (grip moved {moved:.3f} m)")
+    print(f"{task}: MJX (mjx_step) vs MuJoCo C, float64, {fs.PROBE_STEPS} steps: {gap:.2e} m "
+          f"(grip moved {moved:.3f} m)")
     assert moved > 0.05
     assert gap < 1e-9
