@@ -20,7 +20,7 @@ import fetch_support as fs
 from envs.fetch import mjx_step
 from envs.fetch.env import GRIPPER_QUAT_DELTA, MOCAP_STEP
 from envs.fetch.model import build_model
-from envs.fetch.physics import FINGER_JOINTS, GRIP_SITE, GRIPPER_BODY, MjxPhysics, PhysicsState
+from envs.fetch.physics import GRIP_SITE, GRIPPER_BODY, MjxPhysics, PhysicsState
 
 TASK = "pick-and-place"
 
@@ -94,7 +94,7 @@ def test_mjx_physics_follows_mujoco_c_over_20_env_steps_in_float64(task):
     block = fs.TASKS[task].block_gripper
     start = fs.probe_start_states(task)[1]
     actions = fs.probe_actions(task)[1, :fs.PROBE_STEPS].astype(np.float64)
-    fingers = [model.jnt_qposadr[model.joint(n).id] for n in FINGER_JOINTS]
+    fingers = fs._finger_qpos_adr(task)
     ctrl_qpos = np.array([model.jnt_qposadr[model.actuator_trnid[i, 0]] for i in range(model.nu)], dtype=int)
     low, high = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
     gripper, grip_site = model.body(GRIPPER_BODY).id, model.site(GRIP_SITE).id

@@ -21,7 +21,8 @@ C reads them). The contact point lies on the cylinder's supporting feature: for 
 flat, the middle of where the side line (or the cap) and the box overlap along the box's axes; else the
 rim point; blended in between so that it moves continuously. It is then moved half the distance along the
 normal, as MuJoCo places its contacts. MuJoCo C gives up to 5 contacts for this pair (its multi-contact
-convex routine); turning that off changed C's Slide demonstrator success by 0.4 points (docs/fetch.md).
+convex routine); turning that off changed C's Slide demonstrator success by 0.4 points (measured
+with every margin still 0; docs/fetch.md).
 
 Plane-box. MJX's routine (`plane_convex`) takes its contact corners from those that penetrate (plus a 1 mm
 skin below the deepest), so a box within its margin above a plane gets one contact, where MuJoCo C's
