@@ -34,6 +34,7 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 from flax import struct
+from jax.extend.core import jaxpr_as_fun
 
 GRIP_SITE = "robot0:grip"
 OBJECT_SITE = "object0"
@@ -186,13 +187,29 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1) -> Callable:
     `shard_map`, each running its share in chunks (on XLA:CPU, split into one device per core by
     `envs.fetch.xla_flags.request_cpu_devices`, the shares run on the cores in parallel)."""
 
+    traced = {}  # fn's jaxpr per input types: traced once, for the env and again for the batch rule
+
+    def one_env(example, batched: int = 0) -> Callable:
+        """fn for one env of `example`'s types (less a leading batch axis if `batched`), run as its jaxpr:
+        `custom_vmap` traces its primal even where only the batch rule runs, and tracing MJX's step twice
+        cost 8 of 13 s of tracing (Slide, batch 64)."""
+        flat, tree = jax.tree.flatten(example)
+        key = (tree, tuple((a.shape[batched:], jnp.dtype(a.dtype), jax.typeof(a).weak_type) for a in flat),
+               jax.config.jax_enable_x64)
+        if key not in traced:
+            specs = [jax.ShapeDtypeStruct(shape, dtype, weak_type=weak) for shape, dtype, weak in key[1]]
+            jaxpr, out_shape = jax.make_jaxpr(lambda *f: fn(*jax.tree.unflatten(tree, f)), return_shape=True)(*specs)
+            traced[key] = jaxpr, jax.tree.structure(out_shape)
+        jaxpr, out_tree = traced[key]
+        return lambda *args: jax.tree.unflatten(out_tree, jaxpr_as_fun(jaxpr)(*jax.tree.leaves(args)))
+
     def pad_to(a, n):
         extra = n - a.shape[0]
         return jnp.concatenate([a, jnp.repeat(a[:1], extra, 0)]) if extra else a
 
     def in_chunks(*args):
         size = jax.tree.leaves(args)[0].shape[0]
-        many = jax.vmap(fn)
+        many = jax.vmap(one_env(args, batched=1))
         if size <= chunk:
             return many(*args)
         n_chunks = -(-size // chunk)
@@ -202,7 +219,7 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1) -> Callable:
 
     @jax.custom_batching.custom_vmap
     def one(*args):
-        return fn(*args)
+        return one_env(args)(*args)
 
     @one.def_vmap
     def batched(axis_size, in_batched, *args):
