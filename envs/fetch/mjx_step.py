@@ -21,7 +21,7 @@ falls back to a `jax.jvp` of MJX's own row Jacobian along q (+) eps qvel through
 (exact as well, but it doubled the step's compile time: 88 s against 37 s at batch 64; the chain scan
 costs about +11 s of compile and -8% steps/s, docs/benchmarks.md). With it MJX follows MuJoCo C to 1e-15 m over 20
 env steps in float64 (tests/test_mjx_step.py), and to 1e-6 m in float32 where no joint stop flickers
-(measured with the probes in an MJX chunk of their own; a finger resting on its stop: up to 0.07 mm;
+(measured with the probes in an MJX chunk of their own; a finger resting on its stop: up to 0.1 mm;
 docs/fetch.md, tests/test_fetch_parity.py).
 
 Uses MJX internals (`mujoco.mjx._src`), which is why mujoco-mjx is pinned to 3.11.0.
@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 
 with contextlib.redirect_stdout(io.StringIO()):  # "Failed to import warp" on CPU
-    from mujoco.mjx._src import constraint, forward, math, sensor, smooth, solver
+    from mujoco.mjx._src import collision_driver, constraint, forward, math, sensor, smooth, solver
     from mujoco.mjx._src.types import DisableBit, EqType, IntegratorType
 
 _SUPPORTED_EQ = {int(EqType.CONNECT), int(EqType.WELD)}
@@ -194,9 +194,27 @@ def equality_velocity_product(mx, d, chains: WeldChains | None = None) -> jax.Ar
     return jax.jvp(rows_times_qvel, (zero,), (jnp.ones_like(zero),))[1]
 
 
-def fwd_position(mx, d, chains: WeldChains | None = None):
-    """MJX's position stage, with C's -Jdot qvel added to the equality rows' reference acceleration."""
-    d = forward.fwd_position(mx, d)
+def kinematics(mx, d):
+    """The start of MJX's position stage (body, joint and site poses; subtree COMs and cdof)."""
+    return smooth.com_pos(mx, smooth.kinematics(mx, d))
+
+
+def _position_after_kinematics(mx, d):
+    """The rest of MJX 3.11's `forward.fwd_position`, in its order, after `kinematics`."""
+    d = smooth.camlight(mx, d)
+    d = smooth.tendon(mx, d)
+    d = smooth.crb(mx, d)
+    d = smooth.tendon_armature(mx, d)
+    d = smooth.factor_m(mx, d)
+    d = collision_driver.collision(mx, d)
+    d = constraint.make_constraint(mx, d)
+    return smooth.transmission(mx, d)
+
+
+def fwd_position(mx, d, chains: WeldChains | None = None, kinematics_done: bool = False):
+    """MJX's position stage, with C's -Jdot qvel added to the equality rows' reference acceleration
+    (`kinematics_done`: `d` already holds `kinematics` of its qpos, which is then not computed again)."""
+    d = _position_after_kinematics(mx, d) if kinematics_done else forward.fwd_position(mx, d)
     jdot_qvel = equality_velocity_product(mx, d, chains)
     if jdot_qvel is None:
         return d
@@ -208,12 +226,13 @@ def make_step(model: mujoco.MjModel):
     """`step(mx, d)` for this model: the chain path when `WeldChains.applies`, else the general one."""
     check_model(model)
     chains = WeldChains(model) if WeldChains.applies(model) else None
-    return lambda mx, d: step(mx, d, chains)
+    return lambda mx, d, kinematics_done=False: step(mx, d, chains, kinematics_done)
 
 
-def step(mx, d, chains: WeldChains | None = None):
-    """One MJX step (forward + Euler) with equality constraints as in MuJoCo C 3.11."""
-    d = fwd_position(mx, d, chains)
+def step(mx, d, chains: WeldChains | None = None, kinematics_done: bool = False):
+    """One MJX step (forward + Euler) with equality constraints as in MuJoCo C 3.11 (`kinematics_done`:
+    see `fwd_position`)."""
+    d = fwd_position(mx, d, chains, kinematics_done)
     d = sensor.sensor_pos(mx, d)
     d = forward.fwd_velocity(mx, d)
     d = sensor.sensor_vel(mx, d)

@@ -181,18 +181,21 @@ class MujocoPhysics:
         return self._call(state, mocap_pos, mocap_quat, ctrl, step=True)
 
 
-def chunked_vmap(fn: Callable, chunk: int, devices: int = 1) -> Callable:
+def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = True) -> Callable:
     """`fn` (one env) whose batching rule runs the batch as `lax.map` over chunks of `chunk` envs; with
     `devices` > 1 the batch is first split evenly over the first `devices` local JAX devices by
     `shard_map`, each running its share in chunks (on XLA:CPU, split into one device per core by
-    `envs.fetch.xla_flags.request_cpu_devices`, the shares run on the cores in parallel)."""
+    `envs.fetch.xla_flags.request_cpu_devices`, the shares run on the cores in parallel). `trace_once=False`
+    traces `fn` for the primal and again for the batch, as before 2026-12-16 (benchmarks/mjx_step_program.py)."""
 
     traced = {}  # fn's jaxpr per input types: traced once, for the env and again for the batch rule
 
     def one_env(example, batched: int = 0) -> Callable:
         """fn for one env of `example`'s types (less a leading batch axis if `batched`), run as its jaxpr:
         `custom_vmap` traces its primal even where only the batch rule runs, and tracing MJX's step twice
-        cost 8 of 13 s of tracing (Slide, batch 64)."""
+        cost about a quarter of the first call's time (Slide, batch 64: benchmarks/mjx_step_program.py)."""
+        if not trace_once:
+            return fn
         flat, tree = jax.tree.flatten(example)
         key = (tree, tuple((a.shape[batched:], jnp.dtype(a.dtype), jax.typeof(a).weak_type) for a in flat),
                jax.config.jax_enable_x64)
@@ -258,6 +261,8 @@ class MjxPhysics:
         self._mjx, self._support = mjx, support
         # MuJoCo C's equality rows (see envs/fetch/mjx_step.py); False gives plain mjx.step, for comparison
         self._substep = mjx_step.make_step(model) if c_equality else mjx.step
+        self._c_equality = c_equality
+        self.share_kinematics = True  # False: a second copy after the substeps (before 2026-12-16; a benchmark)
         self.model = model
         self.n_substeps = n_substeps
         self.block_gripper = block_gripper
@@ -292,19 +297,32 @@ class MjxPhysics:
         """What the readout needs (site and body poses, subtree COMs and cdof for the Jacobians): the
         start of `mj_forward`. The rest of a forward pass changes neither the readout nor the carried
         (qpos, qvel, qacc_warmstart), so it is skipped (less to compile and run)."""
-        from mujoco.mjx._src import smooth
+        from envs.fetch import mjx_step
 
-        return smooth.com_pos(self.mx, smooth.kinematics(self.mx, d))
+        return mjx_step.kinematics(self.mx, d)
 
     def _forward_one(self, state: PhysicsState):
         return self._readout(self._kinematics(self._data(state)))
 
     def _step_one(self, state: PhysicsState, mocap_pos, mocap_quat, ctrl):
         d = self._data(state).replace(mocap_pos=mocap_pos[None], mocap_quat=mocap_quat[None], ctrl=ctrl)
-        d = jax.lax.fori_loop(0, self.n_substeps, lambda _, d: self._substep(self.mx, d), d)
-        if self.block_gripper:
-            d = self._kinematics(d.replace(qpos=d.qpos.at[self.idx.finger_qpos].set(0.0)))
-        return self._readout(d)
+        n = self.n_substeps
+        if not self.block_gripper:
+            return self._readout(jax.lax.fori_loop(0, n, lambda _, d: self._substep(self.mx, d), d))
+        if not (self._c_equality and self.share_kinematics):
+            d = jax.lax.fori_loop(0, n, lambda _, d: self._substep(self.mx, d), d)
+            return self._readout(self._kinematics(d.replace(qpos=d.qpos.at[self.idx.finger_qpos].set(0.0))))
+
+        # Blocked fingers (gymnasium: qpos set to 0 after the substeps, then mj_forward): the readout needs the
+        # kinematics of that qpos. The loop runs n + 1 times, each starting with the kinematics, and the last
+        # stops there: one copy of MJX's kinematics in the program (it was a quarter of Slide's step program).
+        def substep(i, d):
+            last = i == n
+            d = d.replace(qpos=jnp.where(last, d.qpos.at[self.idx.finger_qpos].set(0.0), d.qpos))
+            d = self._kinematics(d)
+            return jax.lax.cond(last, lambda d: d, lambda d: self._substep(self.mx, d, kinematics_done=True), d)
+
+        return self._readout(jax.lax.fori_loop(0, n + 1, substep, d))
 
     def forward(self, state: PhysicsState) -> tuple[PhysicsState, Readout]:
         s, flat = self._forward(state)
