@@ -37,6 +37,19 @@ nested = jax.jit(jax.vmap(jax.vmap(chunked_vmap(fn, chunk=3, devices=2))))(jnp.s
 out["nested_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in
                           zip(nested, jax.vmap(jax.vmap(fn))(jnp.stack([x, 2 * x]), jnp.stack([y, y]))))
 
+# custom_vmap traces its function for one env even where only the batch rule runs: that trace is reused
+traces = []
+def counted(x, y):
+    traces.append(1)
+    return fn(x, y)
+once = jax.jit(jax.vmap(chunked_vmap(counted, chunk=3, devices=2)))(x, y)
+out["traces_once"], traces[:] = len(traces), []
+jax.jit(jax.vmap(chunked_vmap(counted, chunk=3, devices=2, trace_once=False)))(x, y)
+out["traces_twice"] = len(traces)
+out["once_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in zip(once, plain))
+single = jax.jit(chunked_vmap(fn, chunk=3, devices=2))(x[2], y[2])
+out["single_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in zip(single, fn(x[2], y[2])))
+
 out["physics_devices_auto"] = make_fetch("pick-and-place", backend="mjx").physics.devices
 out["physics_devices_1"] = make_fetch("pick-and-place", backend="mjx", mjx_devices=1).physics.devices
 try:
@@ -67,6 +80,14 @@ def test_cpu_devices_env_var_splits_the_cpu_before_jax_starts(child):
 def test_chunked_vmap_over_two_devices_is_exact_with_padding_and_nesting(child):
     assert child["cheap_equal"] and child["nested_equal"]
     assert child["cheap_device_set"] == 2
+
+
+def test_chunked_vmap_traces_its_function_once(child):
+    """One trace serves both custom_vmap's primal and the batch rule (before: two; the second cost Slide's
+    MJX step about 3 s of tracing, benchmarks/mjx_step_program.py); unbatched calls give the function's own
+    values."""
+    assert child["traces_once"] == 1 and child["traces_twice"] == 2
+    assert child["once_equal"] and child["single_equal"]
 
 
 def test_mjx_devices_auto_uses_every_cpu_device_and_rejects_too_many(child):
