@@ -2,9 +2,9 @@
 
 - `twice`, the step as before: `envs.fetch.physics.chunked_vmap` hands a vmapped env's batch to MJX through
   `jax.custom_batching.custom_vmap`, which traces the function for one env even where only the batch rule
-  runs, and the batch rule traced MJX's step a second time (`trace_once=False`); and a Slide step (blocked
-  fingers) ran MJX's kinematics again after its substeps, a second copy of it in the program
-  (`MjxPhysics.share_kinematics = False`).
+  runs, and the batch rule traced MJX's step a second time (`MjxPhysics(..., trace_once=False)`); and a
+  Slide step (blocked fingers) ran MJX's kinematics again after its substeps, a second copy of it in the
+  program (`MjxPhysics(..., share_kinematics=False)`).
 - `once`: that one trace's jaxpr is also what the batch rule vmaps (shipped), kinematics still copied.
 - `shipped`: also the substep loop runs n + 1 times, each starting with the kinematics, the last stopping
   there (one copy of the kinematics).
@@ -41,13 +41,14 @@ def measure(task: str, batch: int, steps: int, variant: str) -> dict:
 
     from envs.fetch.config import FetchConfig
     from envs.fetch.env import Fetch
-    from envs.fetch.physics import chunked_vmap
+    from envs.fetch.physics import MjxPhysics
     from jaxphase.bench_fetch import _rollout
 
     env = Fetch(FetchConfig(task=task, backend="mjx", horizon=10**9))
+    trace_once, share_kinematics = VARIANTS[variant]
     p = env.physics
-    trace_once, p.share_kinematics = VARIANTS[variant]
-    p._step = chunked_vmap(p._step_one, p.chunk, p.devices, trace_once=trace_once)
+    env.physics = MjxPhysics(p.model, p.n_substeps, p.block_gripper, p.chunk, devices=p.devices,
+                             trace_once=trace_once, share_kinematics=share_kinematics)
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
     fn = _rollout(env, batch, steps)
     t0 = time.perf_counter()

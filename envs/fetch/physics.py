@@ -192,8 +192,9 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
 
     def one_env(example, batched: int = 0) -> Callable:
         """fn for one env of `example`'s types (less a leading batch axis if `batched`), run as its jaxpr:
-        `custom_vmap` traces its primal even where only the batch rule runs, and tracing MJX's step twice
-        cost about a quarter of the first call's time (Slide, batch 64: benchmarks/mjx_step_program.py)."""
+        `custom_vmap` traces its primal even where only the batch rule runs, and the second trace of MJX's
+        step cost about 3 of its 15 s of tracing (Slide, batch 64: benchmarks/mjx_step_program.py). `fn`
+        must not close over traced values: its jaxpr is kept for later calls."""
         if not trace_once:
             return fn
         flat, tree = jax.tree.flatten(example)
@@ -252,7 +253,8 @@ class MjxPhysics:
     name = "mjx"
 
     def __init__(self, model: mujoco.MjModel, n_substeps: int, block_gripper: bool, chunk: int = 64,
-                 c_equality: bool = True, devices: int = 1):
+                 c_equality: bool = True, devices: int = 1, *, trace_once: bool = True,
+                 share_kinematics: bool = True):
         with contextlib.redirect_stdout(io.StringIO()):  # "Failed to import warp" on CPU
             from mujoco import mjx
             from mujoco.mjx._src import support
@@ -261,8 +263,9 @@ class MjxPhysics:
         self._mjx, self._support = mjx, support
         # MuJoCo C's equality rows (see envs/fetch/mjx_step.py); False gives plain mjx.step, for comparison
         self._substep = mjx_step.make_step(model) if c_equality else mjx.step
-        self._c_equality = c_equality
-        self.share_kinematics = True  # False: a second copy after the substeps (before 2026-12-16; a benchmark)
+        # trace_once / share_kinematics False: the step program as before 2026-12-16, for
+        # benchmarks/mjx_step_program.py (the same arithmetic; see chunked_vmap and _step_one)
+        self._share_kinematics = share_kinematics and c_equality
         self.model = model
         self.n_substeps = n_substeps
         self.block_gripper = block_gripper
@@ -275,8 +278,8 @@ class MjxPhysics:
                              f"JAXPHASE_CPU_DEVICES={devices} before JAX starts (envs.fetch.xla_flags)")
         # auto: the CPU's devices exist to be used together; accelerators are left to the trainer
         self.devices = devices or (available if jax.default_backend() == "cpu" else 1)
-        self._step = chunked_vmap(self._step_one, chunk, self.devices)
-        self._forward = chunked_vmap(self._forward_one, chunk, self.devices)
+        self._step = chunked_vmap(self._step_one, chunk, self.devices, trace_once)
+        self._forward = chunked_vmap(self._forward_one, chunk, self.devices, trace_once)
 
     def _data(self, state: PhysicsState):
         d = self._mjx.make_data(self.mx)
@@ -309,7 +312,7 @@ class MjxPhysics:
         n = self.n_substeps
         if not self.block_gripper:
             return self._readout(jax.lax.fori_loop(0, n, lambda _, d: self._substep(self.mx, d), d))
-        if not (self._c_equality and self.share_kinematics):
+        if not self._share_kinematics:
             d = jax.lax.fori_loop(0, n, lambda _, d: self._substep(self.mx, d), d)
             return self._readout(self._kinematics(d.replace(qpos=d.qpos.at[self.idx.finger_qpos].set(0.0))))
 
