@@ -47,7 +47,7 @@ def measure(task: str, batch: int, steps: int, variant: str) -> dict:
     env = Fetch(FetchConfig(task=task, backend="mjx", horizon=10**9))
     trace_once, share_kinematics = VARIANTS[variant]
     p = env.physics
-    env.physics = MjxPhysics(p.model, p.n_substeps, p.block_gripper, p.chunk, devices=p.devices,
+    env.physics = MjxPhysics(p.model, p.n_substeps, p.block_gripper, p.chunk, devices=p.devices, precision=p.precision,
                              trace_once=trace_once, share_kinematics=share_kinematics)
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
     fn = _rollout(env, batch, steps)

@@ -6,7 +6,8 @@ backend and batch, compile time measured apart; gymnasium-robotics: its own env 
 (one process, one core, as users run it).
 
 MJX backends: "mjx" splits the batch over all local JAX devices (the CLI splits the CPU into one device per
-core, `--cpu-devices`), "mjx-1dev" runs it on one device, "mjx-plain" is "mjx" with plain `mjx.step`.
+core, `--cpu-devices`), "mjx-1dev" runs it on one device, "mjx-plain" is "mjx" with plain `mjx.step`, "mjx-f32" is "mjx" with
+the physics in float32 ("mjx" on CPU steps it in float64: `FetchConfig.mjx_precision="auto"`).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from envs.fetch.config import FetchConfig
-from envs.fetch.env import Fetch
+from envs.fetch.env import Fetch, mjx_precision
 from envs.fetch.model import TASKS
 from jaxphase.bench_env import time_compiled
 
@@ -49,13 +50,14 @@ def _rollout(env: Fetch, batch: int, steps: int) -> Callable:
     return jax.jit(run)
 
 
-MJX_VARIANTS = {"mjx": {}, "mjx-1dev": {"mjx_devices": 1}, "mjx-plain": {"mjx_c_equality": False}}
+MJX_VARIANTS = {"mjx": {}, "mjx-1dev": {"mjx_devices": 1}, "mjx-plain": {"mjx_c_equality": False},
+                "mjx-f32": {"mjx_precision": "float32"}}
 BACKENDS = ("mujoco", *MJX_VARIANTS)
 
 
 def bench_backend(task: str, backend: str, batch: int, steps: int, repeats: int) -> dict:
     """backend: "mujoco" or one of MJX_VARIANTS ("mjx" on all local devices, "mjx-1dev" on one, "mjx-plain":
-    plain `mjx.step`, without C's equality term)."""
+    plain `mjx.step`, without C's equality term; "mjx-f32": the physics in float32, where "mjx" on CPU runs it in float64)."""
     if backend in MJX_VARIANTS:
         cfg = FetchConfig(task=task, backend="mjx", horizon=10**9, **MJX_VARIANTS[backend])
     else:
@@ -118,6 +120,7 @@ def bench_fetch(task: str, backends=("mujoco", "mjx", "mjx-1dev"), batches=(64, 
         result[f"{key}_compile_s"] = b["compile_s"] if b else None
         result[f"{key}_ratio"] = b["steps_per_s"] / ref if b else None
     result["mjx_devices"] = jax.local_device_count()
+    result["mjx_precision"] = mjx_precision(FetchConfig().mjx_precision)
     return result
 
 
@@ -135,4 +138,8 @@ def format_table(result: dict) -> str:
         lines.append(f"mjx on {result['mjx_devices']} devices vs one: {result['mjx_steps_per_s']:,.0f} vs "
                      f"{result['mjx_1dev_steps_per_s']:,.0f} steps/s (best batch each), "
                      f"x{result['mjx_steps_per_s'] / result['mjx_1dev_steps_per_s']:.2f}")
+    if result.get("mjx_steps_per_s") and result.get("mjx_f32_steps_per_s"):
+        lines.append(f"mjx physics in {result['mjx_precision']} vs float32: {result['mjx_steps_per_s']:,.0f} vs "
+                     f"{result['mjx_f32_steps_per_s']:,.0f} steps/s (best batch each), "
+                     f"x{result['mjx_steps_per_s'] / result['mjx_f32_steps_per_s']:.2f}")
     return "\n".join(lines)

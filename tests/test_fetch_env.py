@@ -138,7 +138,8 @@ def test_pick_rule_phases():
 
 
 @pytest.mark.parametrize("field,value,allowed", [("task", "push", "pick-and-place"), ("backend", "warp", "mujoco"),
-                                                 ("reward_form", "dense", "gymnasium")])
+                                                 ("reward_form", "dense", "gymnasium"),
+                                                 ("mjx_precision", "float16", "float64")])
 def test_config_errors_name_the_field_and_allowed_values(field, value, allowed):
     with pytest.raises(ValueError, match=rf"{field}=.*{value}.*{allowed}"):
         FetchConfig(**{field: value})
@@ -187,6 +188,26 @@ def test_mjx_chunked_batching_under_nested_vmap():
     flat = jax.jit(jax.vmap(env.state_from_physics))(physics, goal)
     np.testing.assert_array_equal(np.asarray(nested.obs).reshape(6, -1), np.asarray(flat.obs))
     assert np.isfinite(np.asarray(flat.obs)).all() and np.abs(np.asarray(flat.obs)).max() > 0.1
+
+
+def test_mjx_precision_reaches_the_physics():
+    """`mjx_precision`: "auto" is float64 on CPU; the float64 MJX kinematics round to MuJoCo C's float32
+    observation (C computes in float64 too), float32 MJX is off by float32 rounding; the state stays float32."""
+    c = Fetch(FetchConfig(task="pick-and-place", backend="mujoco"))
+    physics, goal = jax.jit(jax.vmap(c.initial_physics))(jax.random.split(jax.random.PRNGKey(3), 8))
+    physics = physics.replace(qvel=physics.qvel + 0.3)  # velocities reach the observation through the Jacobians
+    obs = {}
+    for precision in ("auto", "float32", "float64"):
+        env = Fetch(FetchConfig(task="pick-and-place", backend="mjx", mjx_precision=precision))
+        state = jax.jit(jax.vmap(env.state_from_physics))(physics, goal)
+        assert state.obs.dtype == jnp.float32 and state.pipeline_state.physics.qpos.dtype == jnp.float32
+        obs[precision] = np.asarray(state.obs)
+    assert Fetch(FetchConfig(task="pick-and-place", backend="mjx")).physics.precision == "float64"  # on CPU
+    theirs = np.asarray(jax.jit(jax.vmap(c.state_from_physics))(physics, goal).obs)
+    gap64, gap32 = (np.abs(obs[p] - theirs).max() for p in ("float64", "float32"))
+    print(f"MJX vs MuJoCo C observation: float64 {gap64:.1e}, float32 {gap32:.1e}")
+    np.testing.assert_array_equal(obs["auto"], obs["float64"])
+    assert gap64 <= 1e-7 < gap32, (gap64, gap32)
 
 
 def _colliding_pairs(model) -> set[frozenset[str]]:

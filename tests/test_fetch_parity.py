@@ -100,19 +100,14 @@ def test_object_stays_on_table_after_reset(task):
 
 # The issue's targets before contact: grip within 1 mm of gymnasium's, MJX within 1e-5 (m) of MuJoCo C.
 # MJX meets them with envs.fetch.mjx_step (C's -Jdot qvel in the weld rows; plain mjx.step drifted 5.8 mm
-# from C in 20 steps). In float64 the backends agree to 1e-15 m (tests/test_mjx_step.py). The envs run in
-# float32 (C steps in float64), where the backends agree to within 1e-5 as long as no joint stop switches on and off
-# (and the probes have an MJX chunk of their own, fetch_support.CHUNK): a finger resting on its stop makes its limit
-# row flicker from substep to substep, decided by the sign of a distance near 0 that float32 and float64 round
-# apart, so the two engines switch on different substeps. Measured over 20 steps (2 devices): fingers held clear of
-# their stops (CLEAR_PROBES) 3e-7 to 8e-7 m; fingers driven into their stops 4e-7 to 6e-5 m (pick-and-place), and
-# Slide, whose blocked fingers rest on their closed stop by gymnasium's rules, 3e-6 to 9.5e-5 m (2026-12-16). With
-# the finger joints' limits removed (`python benchmarks/finger_stops.py`, Slide, all 8 probes, no stop switches
-# left) the gap is 7.2e-7 to 3.8e-6 m, against 2.8e-6 to 9.5e-5 m with them in the same run; that model is not
-# usable (C's Slide success 0.257 -> 0.223). The probes with resting stops assert 2e-4 m.
+# from C in 20 steps) and, on CPU, its physics in float64 (`FetchConfig.mjx_precision="auto"`), as MuJoCo C's;
+# the state is rounded to float32 between env steps in both backends. In float32 physics the backends agreed to
+# 3e-7 to 8e-7 m where the fingers stay clear of their joint stops but only to 6e-5 m (pick-and-place) and 9.5e-5 m
+# (Slide) where a finger rests on its stop: the stop's limit row switches on and off from substep to substep,
+# decided by the sign of a distance near 0 that float32 and float64 round apart (`python
+# benchmarks/finger_stops.py`). With float64 physics every probe, resting stops included, is held to 1e-5 m.
 GRIP_TOL = {"mujoco": 1e-3, "mjx": 1e-3}
-BACKEND_GRIP_TOL = 1e-5        # the issue's target, for probes whose fingers do not rest on a joint stop
-BACKEND_GRIP_TOL_STOPS = 2e-4  # fingers resting on their stops (the flicker above)
+BACKEND_GRIP_TOL = 1e-5  # the issue's target
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -128,9 +123,10 @@ def test_dynamics_before_contact_match_gymnasium(task, backend):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_probe_fingers_rest_on_their_stops_only_where_intended(task):
-    """What splits the probes for the float32 MJX-vs-C bound (MuJoCo C only, ~2 s): in CLEAR_PROBES the
-    finger stops are touched at most once (an impact in the first step, on and off, where the start state
-    has the fingers flying open), in the others the fingers rest on a stop and its row flickers."""
+    """The probes cover both regimes of the MJX-vs-C bound (MuJoCo C only, ~2 s): in CLEAR_PROBES the finger
+    stops are touched at most once (an impact in the first step, on and off, where the start state has the
+    fingers flying open), in the others the fingers rest on a stop and its row flickers (where float32 physics
+    missed the bound)."""
     starts, actions = fs.probe_start_states(task), fs.probe_actions(task)
     switches = fs.finger_stop_switches(task, starts, actions)
     clear = np.isin(np.arange(fs.PROBES), _clear_probes(task))
@@ -156,24 +152,18 @@ def test_backends_agree_before_contact(task):
     per_probe = np.abs(next(grips) - next(grips)).max(axis=(1, 2))
     clear = np.isin(np.arange(fs.PROBES), _clear_probes(task))
     where = f"MJX on {m['devices']['physics']} devices vs MuJoCo C grip over {fs.PROBE_STEPS} steps"
-    print(f"{task}: {where}, per probe (mm): {np.round(per_probe * 1000, 5).tolist()}; "
-          f"fingers clear of their stops: probes {np.flatnonzero(clear).tolist()}")
-    if clear.any():
-        assert per_probe[clear].max() < BACKEND_GRIP_TOL, f"fingers clear: {per_probe[clear].max():.2e} m"
-    assert per_probe.max() < BACKEND_GRIP_TOL_STOPS, f"MJX and MuJoCo C grips differ by {per_probe.max():.2e} m"
+    print(f"{task}: {where}, per probe (m): {[f'{g:.1e}' for g in per_probe]}; "
+          f"fingers clear of their stops: probes {np.flatnonzero(clear).tolist()}, the others rest on a stop")
+    assert per_probe.max() < BACKEND_GRIP_TOL, f"MJX and MuJoCo C grips differ by {per_probe.max():.2e} m"
 
 
-# The issue's target: within 5 points of gymnasium. Asserted for pick-and-place on both backends and Slide on
-# MuJoCo C; Slide on MJX (float32) does not meet it (about 7 points under) and is held to 12 points, so that the
-# test still catches a regression such as MJX's own plane-box routine (0.155) without failing on the standard
-# error of 200 episodes (about 3 points). Measured on this machine (2026-12-16; docs/fetch.md): MuJoCo C 0.257
-# over these 1,000 episodes, MJX 0.200 over these 200 (2 devices) and 0.212 over C's 1,000, gymnasium 0.287 over
-# 600 (0.275 over 2,000 other seeds). The MJX step in float64 gives 0.245 over C's 1,000: float32 is what costs
-# the points (a sliding puck hops on the table and, in float32, slides further). Slide is chaotic: a rounding-level
-# change of the step program (2026-12-16: one copy of the kinematics instead of two) moved MJX over these 200
-# from 0.275 to 0.200.
-SUCCESS_TOL = {("pick-and-place", "mujoco"): 0.05, ("pick-and-place", "mjx"): 0.05,
-               ("slide", "mujoco"): 0.05, ("slide", "mjx"): 0.12}
+# The issue's target: within 5 points of gymnasium, for each task and backend. Measured on this machine
+# (2026-12-16; docs/fetch.md): Slide on MuJoCo C 0.257 over these 1,000 episodes; on MJX (float64 physics, 2 devices)
+# 0.260 over these 200 and 0.244 over C's 1,000 (the engines agree on 84.7% of those episodes); gymnasium 0.287 over
+# 600 (0.275 over 2,000 other seeds). With float32 physics MJX read 0.200 over these 200 and 0.212 over C's 1,000: a
+# sliding puck hops on the table and, in float32, slides further. Slide is chaotic: a rounding-level change of the
+# float32 step program moved MJX over these 200 from 0.275 to 0.200, hence C's 1,000 episodes here.
+SUCCESS_TOL = 0.05
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -185,6 +175,6 @@ def test_demonstrator_success_matches_gymnasium(task, backend):
     final = ours[:, -1].mean()
     print(f"{task} {backend}: final success {final:.3f} over {ours.shape[0]} episodes (per-step {ours.mean():.3f}); "
           f"gymnasium {gym_final:.3f} over {fs.GYM_EPISODES[task]} (per-step {gym_step:.3f})")
-    assert abs(final - gym_final) <= SUCCESS_TOL[task, backend], (task, backend, final, gym_final)
+    assert abs(final - gym_final) <= SUCCESS_TOL, (task, backend, final, gym_final)
     expected = {"pick-and-place": (0.95, 1.0), "slide": (0.12, 0.40)}[task]  # Slide: the spec measured 0.12
     assert expected[0] <= final <= expected[1]

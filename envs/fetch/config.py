@@ -9,6 +9,7 @@ from envs.fetch.model import TASKS
 
 BACKENDS = ("auto", "mujoco", "mjx")
 REWARD_FORMS = ("gymnasium", "paper")
+MJX_PRECISIONS = ("auto", "float32", "float64")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -19,7 +20,10 @@ class FetchConfig:
     mjx_c_equality: MJX steps with MuJoCo C's equality reference acceleration (`envs.fetch.mjx_step`, the
     default); False runs plain `mjx.step`, which drifts from C by mm (kept for comparison and benchmarks);
     mjx_devices: local JAX devices the MJX batch is split over (0 = auto: on CPU all local devices, which is
-    one unless JAXPHASE_CPU_DEVICES=N splits the CPU, see `envs.fetch.xla_flags`; on an accelerator one)."""
+    one unless JAXPHASE_CPU_DEVICES=N splits the CPU, see `envs.fetch.xla_flags`; on an accelerator one);
+    mjx_precision: the arithmetic of MJX's physics inside an env step, "float32", "float64" or "auto" (float64
+    on CPU, where it costs no speed and Slide's success rate needs it; float32 on an accelerator); the state is
+    float32 between env steps either way, as with the MuJoCo C backend (docs/fetch.md)."""
 
     task: str = "pick-and-place"
     backend: str = "auto"
@@ -29,6 +33,7 @@ class FetchConfig:
     threads: int = 0
     mjx_c_equality: bool = True
     mjx_devices: int = 0
+    mjx_precision: str = "auto"
 
     def __post_init__(self):
         if self.task not in TASKS:
@@ -46,5 +51,7 @@ class FetchConfig:
         if isinstance(d, bool) or not isinstance(d, numbers.Integral) or d < 0:
             raise ValueError(f"fetch mjx_devices={d!r}: allowed values are integers >= 0 (0 = auto: every local "
                              "device on CPU, one on an accelerator)")
+        if self.mjx_precision not in MJX_PRECISIONS:
+            raise ValueError(f"fetch mjx_precision={self.mjx_precision!r}: allowed values are {list(MJX_PRECISIONS)}")
         if int(self.threads) < 0:
             raise ValueError(f"fetch threads={self.threads!r}: must be >= 0 (0 = one per core)")

@@ -76,6 +76,14 @@ def default_backend() -> str:
     return "mujoco" if jax.default_backend() == "cpu" else "mjx"
 
 
+def mjx_precision(setting: str) -> str:
+    """FetchConfig.mjx_precision resolved: "auto" is float64 on CPU (as fast as float32 there, and Slide's
+    success rate needs it: docs/fetch.md), float32 on an accelerator."""
+    if setting != "auto":
+        return setting
+    return "float64" if jax.default_backend() == "cpu" else "float32"
+
+
 class Fetch(Env):
     """A Fetch task (pick-and-place or slide) with gymnasium's semantics.
 
@@ -102,7 +110,8 @@ class Fetch(Env):
 
             xla_flags.warn_if_missing()
             self.physics = MjxPhysics(self.model, self.task.n_substeps, self.task.block_gripper, config.mjx_chunk,
-                                      c_equality=config.mjx_c_equality, devices=config.mjx_devices)
+                                      c_equality=config.mjx_c_equality, devices=config.mjx_devices,
+                                      precision=mjx_precision(config.mjx_precision))
         else:
             self.physics = MujocoPhysics(self.model, self.task.n_substeps, self.task.block_gripper,
                                          config.threads or None)

@@ -181,12 +181,13 @@ class MujocoPhysics:
         return self._call(state, mocap_pos, mocap_quat, ctrl, step=True)
 
 
-def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = True) -> Callable:
+def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = True, x64: bool = False) -> Callable:
     """`fn` (one env) whose batching rule runs the batch as `lax.map` over chunks of `chunk` envs; with
     `devices` > 1 the batch is first split evenly over the first `devices` local JAX devices by
     `shard_map`, each running its share in chunks (on XLA:CPU, split into one device per core by
     `envs.fetch.xla_flags.request_cpu_devices`, the shares run on the cores in parallel). `trace_once=False`
-    traces `fn` for the primal and again for the batch, as before 2026-12-16 (benchmarks/mjx_step_program.py)."""
+    traces `fn` for the primal and again for the batch, as before 2026-12-16 (benchmarks/mjx_step_program.py).
+    `x64`: `fn` computes in float64 inside a local `jax.enable_x64`; its cached jaxpr is run in that mode too."""
 
     traced = {}  # fn's jaxpr per input types: traced once, for the env and again for the batch rule
 
@@ -205,7 +206,12 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
             jaxpr, out_shape = jax.make_jaxpr(lambda *f: fn(*jax.tree.unflatten(tree, f)), return_shape=True)(*specs)
             traced[key] = jaxpr, jax.tree.structure(out_shape)
         jaxpr, out_tree = traced[key]
-        return lambda *args: jax.tree.unflatten(out_tree, jaxpr_as_fun(jaxpr)(*jax.tree.leaves(args)))
+
+        def run(*args):
+            with jax.enable_x64(x64 or jax.config.jax_enable_x64):
+                return jax.tree.unflatten(out_tree, jaxpr_as_fun(jaxpr)(*jax.tree.leaves(args)))
+
+        return run
 
     def pad_to(a, n):
         extra = n - a.shape[0]
@@ -227,6 +233,11 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
 
     @one.def_vmap
     def batched(axis_size, in_batched, *args):
+        # the loops and vmaps around fn's float64 operations re-bind them (e.g. under an outer vmap): in x64 too
+        with jax.enable_x64(x64 or jax.config.jax_enable_x64):
+            return batched_rule(axis_size, in_batched, *args)
+
+    def batched_rule(axis_size, in_batched, *args):
         args = jax.tree.map(lambda a, b: a if b else jnp.broadcast_to(a, (axis_size, *a.shape)),
                             tuple(args), tuple(in_batched))
         if devices > 1 and axis_size > 1:
@@ -246,15 +257,22 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
     return one
 
 
+PRECISIONS = ("float32", "float64")
+
+
 class MjxPhysics:
-    """MJX in the traced program (float32), the batch chunked under vmap and, with `devices` != 1, split
-    over local JAX devices (0: auto, all of them on CPU, one on an accelerator)."""
+    """MJX in the traced program, the batch chunked under vmap and, with `devices` != 1, split over local JAX
+    devices (0: auto, all of them on CPU, one on an accelerator). `precision="float64"` steps the physics in
+    float64 inside each env step (a local `jax.enable_x64`, the rest of the program stays float32) and rounds
+    the state to float32 between env steps, as the MuJoCo C backend does."""
 
     name = "mjx"
 
     def __init__(self, model: mujoco.MjModel, n_substeps: int, block_gripper: bool, chunk: int = 64,
-                 c_equality: bool = True, devices: int = 1, *, trace_once: bool = True,
-                 share_kinematics: bool = True):
+                 c_equality: bool = True, devices: int = 1, *, precision: str = "float32",
+                 trace_once: bool = True, share_kinematics: bool = True):
+        if precision not in PRECISIONS:
+            raise ValueError(f"fetch mjx_precision={precision!r}: allowed values are {list(PRECISIONS)}")
         with contextlib.redirect_stdout(io.StringIO()):  # "Failed to import warp" on CPU
             from mujoco import mjx
             from mujoco.mjx._src import support
@@ -271,15 +289,38 @@ class MjxPhysics:
         self.block_gripper = block_gripper
         self.chunk = chunk
         self.idx = _Indices(model)
-        self.mx = mjx.put_model(model)
+        self.precision = precision
+        if precision == "float64":
+            from envs.fetch.local_x64 import allow_local_x64
+
+            allow_local_x64()
+        with jax.enable_x64(True) if precision == "float64" else contextlib.nullcontext():
+            self.mx = mjx.put_model(model)
         available = jax.local_device_count()
         if devices > available:
             raise ValueError(f"fetch mjx_devices={devices}: only {available} local JAX device(s); on CPU set "
                              f"JAXPHASE_CPU_DEVICES={devices} before JAX starts (envs.fetch.xla_flags)")
         # auto: the CPU's devices exist to be used together; accelerators are left to the trainer
         self.devices = devices or (available if jax.default_backend() == "cpu" else 1)
-        self._step = chunked_vmap(self._step_one, chunk, self.devices, trace_once)
-        self._forward = chunked_vmap(self._forward_one, chunk, self.devices, trace_once)
+        x64 = precision == "float64"
+        self._step = chunked_vmap(self._in_precision(self._step_one), chunk, self.devices, trace_once, x64)
+        self._forward = chunked_vmap(self._in_precision(self._forward_one), chunk, self.devices, trace_once, x64)
+
+    def _in_precision(self, fn: Callable) -> Callable:
+        """fn with its float inputs cast to the physics' precision and its outputs back to the state's dtype
+        (float32, unless x64 is on globally)."""
+        if self.precision == "float32":
+            return fn
+
+        def cast(tree, dtype):
+            return jax.tree.map(lambda a: a.astype(dtype) if jnp.issubdtype(a.dtype, jnp.floating) else a, tree)
+
+        def in_float64(state, *args):
+            dtype = state.qpos.dtype
+            with jax.enable_x64(True):
+                return cast(fn(*cast((state, *args), jnp.float64)), dtype)
+
+        return in_float64
 
     def _data(self, state: PhysicsState):
         d = self._mjx.make_data(self.mx)
