@@ -8,8 +8,8 @@ gymnasium, fixed actions: the observation and dynamics tests) with demonstrator 
 On CPU the MJX batches run in a child process with the CPU split into MJX_DEVICES JAX devices
 (`JAXPHASE_CPU_DEVICES`, which XLA reads once per process), so MJX uses every core, as `jaxphase bench`
 measures it: the parity tests then check the sharded env, and its rollouts run on both cores (the compile,
-about half of a batch's time, does not split). The one-device path differs from it only by float32
-rounding: `chunked_vmap` over devices equals `jax.vmap` exactly (tests/test_mjx_devices.py).
+about half of a batch's time, does not split). The one-device path differs from it only by rounding:
+`chunked_vmap` over devices equals `jax.vmap` exactly (tests/test_mjx_devices.py).
 """
 
 from __future__ import annotations
@@ -55,6 +55,7 @@ GYM_EPISODES = {"pick-and-place": 200, "slide": 600}
 # probe held to 1e-5 and keeps 4 big chunks.
 CHUNK = {"pick-and-place": PROBES, "slide": 52}
 MJX_DEVICES = 2     # JAX devices of the MJX child process (one per core on the 2-core CI machine)
+MJX_PRECISION = "auto"  # FetchConfig.mjx_precision of the MJX envs (benchmarks/finger_stops.py sets float32)
 
 
 def gym_env(task: str):
@@ -71,7 +72,7 @@ def gym_physics(g) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @functools.lru_cache(maxsize=None)
 def fetch_env(task: str, backend: str) -> Fetch:
-    return Fetch(FetchConfig(task=task, backend=backend, mjx_chunk=CHUNK[task]))
+    return Fetch(FetchConfig(task=task, backend=backend, mjx_chunk=CHUNK[task], mjx_precision=MJX_PRECISION))
 
 
 @functools.lru_cache(maxsize=None)

@@ -1,37 +1,62 @@
-"""float64 inside a float32 program (`envs.fetch.local_x64`): what the MJX backend's float64 physics relies on."""
+"""float64 inside a float32 program (`envs.fetch.local_x64.float64_call`): what the MJX backend's float64
+physics relies on, on functions small enough to compile in a second."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from envs.fetch.local_x64 import allow_local_x64
+from envs.fetch.local_x64 import float64_call
 
-# differ only below float32's resolution at 1.0: rounded to float32 they tie, and argmin / argmax pick index 0
-VALUES = np.array([1.0 + 2e-12, 1.0 + 1e-12, 1.0 + 3e-12, 1.0 + 2e-12])
+# offsets below float32's resolution at 1.0: rounded to float32 they tie and argmin / argmax pick index 0
+OFFSETS = np.array([2.0, 1.0, 3.0, 2.0], np.float32)
 
 
-def test_argmin_argmax_of_float64_lower_inside_a_float32_program():
-    allow_local_x64()
+def _one(x, scale):
+    """float32 in; float64 inside (1 + x * 1e-12 and its argmin / argmax, a literal times a float64); float32 out."""
+    with jax.enable_x64(True):
+        wide = 1.0 + x.astype(jnp.float64) * 1e-12
+        picks = jnp.stack([jnp.argmin(wide), jnp.argmax(wide)]).astype(jnp.int32)
+        return {"picks": picks, "tiny": ((wide - 1.0) * scale.astype(jnp.float64)).astype(jnp.float32)}
+
+
+calls = {"many": 0}
+
+
+def _many(x, scale):
+    calls["many"] += 1
+    return jax.vmap(_one)(x, scale)
+
+
+f = float64_call(_one, _many)
+
+
+def test_float64_inside_float32_outside():
     assert not jax.config.jax_enable_x64
-
-    @jax.jit
-    def picks(offsets):  # float32 in and out; float64 only inside
-        with jax.enable_x64(True):
-            wide = 1.0 + offsets.astype(jnp.float64) * 1e-12
-            grid = jnp.stack([wide, -wide])
-            idx = (jnp.argmin(wide), jnp.argmax(wide), jnp.argmin(grid, axis=1), wide.argmax())
-            return tuple(i.astype(jnp.int32) for i in idx), (wide - 1.0).astype(jnp.float32)
-
-    (lo, hi, rows, method), small = picks(jnp.asarray((VALUES - 1.0) * 1e12, jnp.float32))
-    assert (int(lo), int(hi), int(method)) == (VALUES.argmin(), VALUES.argmax(), VALUES.argmax()) == (1, 2, 2)
-    assert rows.tolist() == [1, 2]
-    assert small.dtype == jnp.float32
-    np.testing.assert_allclose(np.asarray(small), VALUES - 1.0, rtol=1e-5)
+    out = jax.jit(f)(jnp.asarray(OFFSETS), jnp.float32(2.0))
+    assert out["picks"].tolist() == [1, 2]  # float64 resolved the offsets (float32 would give [0, 0])
+    assert out["tiny"].dtype == jnp.float32 and out["picks"].dtype == jnp.int32
+    np.testing.assert_allclose(np.asarray(out["tiny"]), 2e-12 * OFFSETS, rtol=1e-6)
 
 
-def test_32_bit_argmin_argmax_are_unchanged():
-    allow_local_x64()
-    x = jnp.asarray(VALUES, jnp.float32)  # all 1.0 in float32: ties go to the first index, as JAX's own rule does
-    assert x.dtype == jnp.float32
-    got = jax.jit(lambda x: (jnp.argmin(x), jnp.argmax(x), jnp.argmin(jnp.array([3.0, -1.0, 2.0]))))(x)
-    assert [int(g) for g in got] == [0, 0, 1] and got[0].dtype == jnp.int32
+def test_batched_by_its_own_rule_under_nested_vmap_scan_and_jit():
+    """The trainer's pattern (vmap over seeds of a scan over steps of a vmap over envs): the outer
+    transformations re-batch the scan body, which broke a plain local `enable_x64`."""
+    xs = jnp.asarray(np.stack([np.roll(OFFSETS, k) for k in range(6)]).reshape(2, 3, 4))
+    scales = jnp.arange(1.0, 7.0, dtype=jnp.float32).reshape(2, 3)
+
+    def rollout(x, scale):  # one seed: 2 scan steps over 3 envs
+        def body(carry, _):
+            out = jax.vmap(f)(x, scale + carry)
+            return carry + 1.0, out
+        return jax.lax.scan(body, jnp.float32(0.0), None, length=2)[1]
+
+    before = calls["many"]
+    out = jax.jit(jax.vmap(rollout))(xs, scales)
+    assert calls["many"] > before  # the batch ran as `many`, not as a vmap of `one`'s operations
+    for s in range(2):
+        for t in range(2):
+            for e in range(3):
+                one = f(xs[s, e], scales[s, e] + t)
+                assert out["picks"][s, t, e].tolist() == one["picks"].tolist()
+                np.testing.assert_array_equal(np.asarray(out["tiny"][s, t, e]), np.asarray(one["tiny"]))
+    assert out["picks"][0, 0, 0].tolist() == [1, 2]

@@ -50,6 +50,25 @@ out["once_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in zip(once, plain)
 single = jax.jit(chunked_vmap(fn, chunk=3, devices=2))(x[2], y[2])
 out["single_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in zip(single, fn(x[2], y[2])))
 
+# x64 (the float64 physics): the same split with a float64 function, under vmap(scan(vmap)) as the trainer runs
+# it; a plain local enable_x64 fails there (envs/fetch/local_x64.py), so the references are one device and NumPy
+def wide(x, y):
+    with jax.enable_x64(True):
+        z = jnp.sin(x.astype(jnp.float64)) * y.astype(jnp.float64) + 1e-9 * jnp.argmax(x)
+        return z.astype(jnp.float32), x[0]
+def rollout(f):
+    def run(x, y):
+        return jax.lax.scan(lambda c, _: (c + 1.0, jax.vmap(f)(x, y + c)), jnp.float32(0.0), None, length=2)[1]
+    return jax.jit(jax.vmap(run))(jnp.stack([x, 2 * x]), jnp.stack([y, y]))
+split64 = rollout(chunked_vmap(wide, chunk=3, devices=2, x64=True))
+one64 = rollout(chunked_vmap(wide, chunk=3, devices=1, x64=True))
+out["x64_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in zip(split64, one64))
+xs, ys = np.stack([x, 2 * x]).astype(np.float64), np.asarray(y, np.float64)
+ref = np.stack([np.sin(xs) * (ys[None, :, None] + c) + 1e-9 * np.argmax(xs, -1)[..., None] for c in (0.0, 1.0)], 1)
+out["x64_vs_numpy"] = float(np.abs(np.asarray(split64[0], np.float64) - ref).max())
+out["x64_device_set"] = len(split64[0].sharding.device_set)
+out["x64_dtypes"] = [str(a.dtype) for a in split64]
+
 out["physics_devices_auto"] = make_fetch("pick-and-place", backend="mjx").physics.devices
 out["physics_devices_1"] = make_fetch("pick-and-place", backend="mjx", mjx_devices=1).physics.devices
 try:
@@ -80,6 +99,14 @@ def test_cpu_devices_env_var_splits_the_cpu_before_jax_starts(child):
 def test_chunked_vmap_over_two_devices_is_exact_with_padding_and_nesting(child):
     assert child["cheap_equal"] and child["nested_equal"]
     assert child["cheap_device_set"] == 2
+
+
+def test_chunked_vmap_of_a_float64_function_over_two_devices_under_the_trainers_transformations(child):
+    """x64=True (the MJX physics in float64) under vmap(scan(vmap(.))): split over both devices, exactly the
+    one-device values, NumPy's float64 values rounded to float32, float32 out."""
+    assert child["x64_equal"] and child["x64_device_set"] == 2
+    assert child["x64_vs_numpy"] < 1e-6, child["x64_vs_numpy"]
+    assert child["x64_dtypes"] == ["float32", "float32"]
 
 
 def test_chunked_vmap_traces_its_function_once(child):

@@ -1,45 +1,108 @@
-"""Float64 arithmetic inside one part of a float32 JAX program (a local `jax.enable_x64`).
+"""Float64 arithmetic inside one part of a float32 JAX program.
 
 The MJX backend can step its physics in float64 while everything around it (env, networks, trainer) stays
-float32 (`FetchConfig.mjx_precision`). Tracing under a local `jax.enable_x64(True)` gives float64 operations,
-but JAX lowers some primitives by tracing a helper at lowering time, outside that context, where the
-helper's float64 constants are silently made float32 (jax-ml/jax#5982). For the MJX step the primitives hit
-are `argmin` and `argmax` (the collision routines): lowering fails with "reduce operand dtypes should match
-corresponding initial value dtypes". `allow_local_x64()` re-registers their lowering so that a 64-bit
-operand is lowered with x64 enabled; 32-bit operands and programs run with x64 on globally are lowered
-exactly as before (the wrapped rule is JAX's own).
+float32 (`FetchConfig.mjx_precision`). Tracing under a local `jax.enable_x64(True)` gives float64
+operations, but JAX re-binds a traced program's operations whenever it transforms the program again (an
+outer `vmap` batching a `lax.scan` body, for one), and it lowers some primitives (`argmin`, `argmax`) by
+tracing a helper at lowering time: both happen outside the local context, where float64 literals and
+constants become float32 and the program fails ("lax.mul requires arguments to have the same dtypes";
+jax-ml/jax#5982).
+
+`float64_call` avoids all of it by making the float64 part one opaque primitive: float32 in and out, a
+batching rule of its own (it adds the batch axis to a parameter), and a lowering that traces and lowers
+the float64 body under `jax.enable_x64(True)`. Transformations outside never look inside it; no
+differentiation rule (the physics is not differentiated).
 """
 
 from __future__ import annotations
 
-import contextlib
+from typing import Callable
 
 import jax
+import jax.numpy as jnp
 import numpy as np
-from jax import lax
-from jax.interpreters import mlir
+from jax.extend.core import Primitive
+from jax.interpreters import batching, mlir
 
-_installed = False
-
-
-def _wide(avals) -> bool:
-    return any(np.dtype(a.dtype).itemsize == 8 for a in avals if hasattr(a, "dtype"))
+float64_call_p = Primitive("float64_call")
+float64_call_p.multiple_results = True
 
 
-def allow_local_x64() -> None:
-    """Make argmin / argmax of 64-bit operands lower correctly when x64 is off globally (idempotent)."""
-    global _installed
-    if _installed:
-        return
-    from jax._src.interpreters import mlir as mlir_internal  # the registered rule; jax is pinned < 0.11
+class Body:
+    """What a `float64_call` runs (hashable by identity, so it can be a primitive parameter): `one(*args)`
+    for one env, `many(*args)` for a leading batch axis; both take and return flat lists of arrays, take
+    float32 and return float32, and may compute in float64 inside. `out_avals(args)` gives one env's output
+    types for one env's inputs."""
 
-    for primitive in (lax.argmin_p, lax.argmax_p):
-        entry = mlir_internal._lowerings[primitive]
+    def __init__(self, one: Callable, many: Callable, out_avals: Callable):
+        self.one, self.many, self.out_avals = one, many, out_avals
 
-        def lowering(ctx, *args, _rule=entry.rule, **params):
-            wide = _wide(ctx.avals_in) and not jax.config.jax_enable_x64
-            with jax.enable_x64(True) if wide else contextlib.nullcontext():
-                return _rule(ctx, *args, **params)
 
-        mlir.register_lowering(primitive, lowering, inline=entry.inline)
-    _installed = True
+def _abstract_eval(*avals, body: Body, batch: int):
+    per_env = [jax.core.ShapedArray(a.shape[1:] if batch else a.shape, a.dtype) for a in avals]
+    return [jax.core.ShapedArray(((batch,) if batch else ()) + o.shape, o.dtype) for o in body.out_avals(per_env)]
+
+
+def _batch(args, dims, *, body: Body, batch: int):
+    size = next(a.shape[d] for a, d in zip(args, dims) if d is not None)
+    moved = [jnp.broadcast_to(a, (size, *a.shape)) if d is None else jnp.moveaxis(a, d, 0)
+             for a, d in zip(args, dims)]
+    if not batch:
+        out = float64_call_p.bind(*moved, body=body, batch=size)
+        return out, [0] * len(out)
+    # already batched inside: merge the new axis with the existing one (new-major), run, split again
+    merged = [a.reshape(size * batch, *a.shape[2:]) for a in moved]
+    out = float64_call_p.bind(*merged, body=body, batch=size * batch)
+    return [o.reshape(size, batch, *o.shape[1:]) for o in out], [0] * len(out)
+
+
+def _lowering(ctx, *args, body: Body, batch: int):
+    def run(*flat):
+        return list(body.many(*flat) if batch else body.one(*flat))
+
+    with jax.enable_x64(True):
+        return mlir.lower_fun(run, multiple_results=True)(ctx, *args)
+
+
+def _impl(*args, body: Body, batch: int):
+    return jax.jit(lambda *a: float64_call_p.bind(*a, body=body, batch=batch))(*args)
+
+
+float64_call_p.def_abstract_eval(_abstract_eval)
+float64_call_p.def_impl(_impl)
+batching.primitive_batchers[float64_call_p] = _batch
+mlir.register_lowering(float64_call_p, _lowering)
+
+
+def float64_call(one: Callable, many: Callable) -> Callable:
+    """A function of float32 arrays (a pytree) computed as `one` (one env) or, under `vmap`, `many` (a
+    leading batch axis), both free to compute in float64 inside; returns float32 like `one`."""
+    cache: dict = {}
+
+    def out_avals(per_env):
+        key = tuple((a.shape, np.dtype(a.dtype)) for a in per_env)
+        if key not in cache:
+            with jax.enable_x64(True):
+                out = jax.eval_shape(lambda *a: flat_one(*a), *[jax.ShapeDtypeStruct(a.shape, a.dtype) for a in per_env])
+            cache[key] = [jax.core.ShapedArray(o.shape, o.dtype) for o in out]
+        return cache[key]
+
+    trees: dict = {}
+
+    def flat_one(*flat):
+        out = one(*jax.tree.unflatten(trees["in"], flat))
+        leaves, trees["out"] = jax.tree.flatten(out)
+        return leaves
+
+    def flat_many(*flat):
+        leaves, _ = jax.tree.flatten(many(*jax.tree.unflatten(trees["in"], flat)))
+        return leaves
+
+    body = Body(flat_one, flat_many, out_avals)
+
+    def call(*args):
+        flat, trees["in"] = jax.tree.flatten(args)
+        out = float64_call_p.bind(*flat, body=body, batch=0)
+        return jax.tree.unflatten(trees["out"], out)
+
+    return call

@@ -20,9 +20,9 @@ kinematics of just those chains (a `lax.scan` over the gripper chain's 11 joints
 falls back to a `jax.jvp` of MJX's own row Jacobian along q (+) eps qvel through MJX's full kinematics
 (exact as well, but it doubled the step's compile time: 88 s against 37 s at batch 64; the chain scan
 costs about +11 s of compile and -8% steps/s, docs/benchmarks.md). With it MJX follows MuJoCo C to 1e-15 m over 20
-env steps in float64 (tests/test_mjx_step.py), and to 1e-6 m in float32 where no joint stop flickers
-(measured with the probes in an MJX chunk of their own; a finger resting on its stop: up to 0.1 mm;
-docs/fetch.md, tests/test_fetch_parity.py).
+env steps in float64 (tests/test_mjx_step.py; as the envs run on CPU, float64 physics and a float32 state
+between steps, the same float32 grip: tests/test_fetch_parity.py), and to 1e-6 m in float32 physics where no
+joint stop flickers (a finger resting on its stop: up to 0.1 mm; docs/fetch.md).
 
 Uses MJX internals (`mujoco.mjx._src`), which is why mujoco-mjx is pinned to 3.11.0.
 """

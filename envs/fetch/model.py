@@ -39,8 +39,9 @@ with `mujoco.MjSpec`. Every edit, and why (measured in ../shared/spec/fetch.md):
    collides with nothing in Slide (the puck cannot reach it).
 
 Both physics backends (MJX and MuJoCo C) step this same model: before contact they agree to 1e-15 m in
-float64, and in float32 to 1e-6 m unless a finger rests on its joint stop (docs/fetch.md); the full gymnasium
-model is the oracle of the parity tests.
+float64, and as the envs run on CPU (float64 physics, float32 state between steps) to the last float32 bit
+over 20 steps; with MJX's physics in float32 to 1e-6 m unless a finger rests on its joint stop (docs/fetch.md).
+The full gymnasium model is the oracle of the parity tests.
 """
 
 from __future__ import annotations

@@ -187,7 +187,9 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
     `shard_map`, each running its share in chunks (on XLA:CPU, split into one device per core by
     `envs.fetch.xla_flags.request_cpu_devices`, the shares run on the cores in parallel). `trace_once=False`
     traces `fn` for the primal and again for the batch, as before 2026-12-16 (benchmarks/mjx_step_program.py).
-    `x64`: `fn` computes in float64 inside a local `jax.enable_x64`; its cached jaxpr is run in that mode too."""
+    `x64`: `fn` computes in float64 inside (float32 in and out): each device's share then runs as one opaque
+    primitive, traced and lowered under `jax.enable_x64` (`envs.fetch.local_x64.float64_call`), in the same
+    chunks."""
 
     traced = {}  # fn's jaxpr per input types: traced once, for the env and again for the batch rule
 
@@ -207,19 +209,15 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
             traced[key] = jaxpr, jax.tree.structure(out_shape)
         jaxpr, out_tree = traced[key]
 
-        def run(*args):
-            with jax.enable_x64(x64 or jax.config.jax_enable_x64):
-                return jax.tree.unflatten(out_tree, jaxpr_as_fun(jaxpr)(*jax.tree.leaves(args)))
-
-        return run
+        return lambda *args: jax.tree.unflatten(out_tree, jaxpr_as_fun(jaxpr)(*jax.tree.leaves(args)))
 
     def pad_to(a, n):
         extra = n - a.shape[0]
         return jnp.concatenate([a, jnp.repeat(a[:1], extra, 0)]) if extra else a
 
-    def in_chunks(*args):
+    def in_chunks(many: Callable, args):
+        """`many` (a batch of at most `chunk` envs) over a batch of any size, as `lax.map` over chunks."""
         size = jax.tree.leaves(args)[0].shape[0]
-        many = jax.vmap(one_env(args, batched=1))
         if size <= chunk:
             return many(*args)
         n_chunks = -(-size // chunk)
@@ -227,17 +225,24 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
         out = jax.lax.map(lambda xs: many(*xs), xs)
         return jax.tree.map(lambda a: a.reshape(n_chunks * chunk, *a.shape[2:])[:size], out)
 
+    if x64:
+        # fn's float64 operations must never be re-bound outside x64 (envs.fetch.local_x64): one opaque primitive
+        # per device share, whose lowering runs the chunks; the device split stays outside it (shard_map cannot be
+        # lowered inside a primitive's lowering)
+        from envs.fetch.local_x64 import float64_call
+
+        opaque = float64_call(fn, lambda *args: in_chunks(jax.vmap(fn), args))
+        per_env, per_device = opaque, jax.vmap(opaque)
+    else:
+        per_env = lambda *args: one_env(args)(*args)  # noqa: E731
+        per_device = lambda *args: in_chunks(jax.vmap(one_env(args, batched=1)), args)  # noqa: E731
+
     @jax.custom_batching.custom_vmap
     def one(*args):
-        return one_env(args)(*args)
+        return per_env(*args)
 
     @one.def_vmap
     def batched(axis_size, in_batched, *args):
-        # the loops and vmaps around fn's float64 operations re-bind them (e.g. under an outer vmap): in x64 too
-        with jax.enable_x64(x64 or jax.config.jax_enable_x64):
-            return batched_rule(axis_size, in_batched, *args)
-
-    def batched_rule(axis_size, in_batched, *args):
         args = jax.tree.map(lambda a, b: a if b else jnp.broadcast_to(a, (axis_size, *a.shape)),
                             tuple(args), tuple(in_batched))
         if devices > 1 and axis_size > 1:
@@ -247,11 +252,11 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
             padded = -(-axis_size // devices) * devices
             args = jax.tree.map(lambda a: pad_to(a, padded), args)
             # check_vma=False: MJX's solver has lax.cond branches that return unsharded constants
-            sharded = jax.shard_map(in_chunks, mesh=mesh, in_specs=PartitionSpec("envs"),
+            sharded = jax.shard_map(per_device, mesh=mesh, in_specs=PartitionSpec("envs"),
                                     out_specs=PartitionSpec("envs"), check_vma=False)
             out = jax.tree.map(lambda a: a[:axis_size], sharded(*args))
         else:
-            out = in_chunks(*args)
+            out = per_device(*args)
         return out, jax.tree.map(lambda _: True, out)
 
     return one
@@ -263,8 +268,9 @@ PRECISIONS = ("float32", "float64")
 class MjxPhysics:
     """MJX in the traced program, the batch chunked under vmap and, with `devices` != 1, split over local JAX
     devices (0: auto, all of them on CPU, one on an accelerator). `precision="float64"` steps the physics in
-    float64 inside each env step (a local `jax.enable_x64`, the rest of the program stays float32) and rounds
-    the state to float32 between env steps, as the MuJoCo C backend does."""
+    float64 inside each env step (one opaque primitive traced and lowered under `jax.enable_x64`:
+    `envs.fetch.local_x64`; the rest of the program stays float32) and rounds the state to float32 between
+    env steps, as the MuJoCo C backend does."""
 
     name = "mjx"
 
@@ -290,10 +296,6 @@ class MjxPhysics:
         self.chunk = chunk
         self.idx = _Indices(model)
         self.precision = precision
-        if precision == "float64":
-            from envs.fetch.local_x64 import allow_local_x64
-
-            allow_local_x64()
         with jax.enable_x64(True) if precision == "float64" else contextlib.nullcontext():
             self.mx = mjx.put_model(model)
         available = jax.local_device_count()
