@@ -159,7 +159,7 @@ def test_backends_agree_before_contact(task):
 
 # The target: within 5 points of gymnasium, for each task and backend. Measured on this machine
 # (2026-12-16; docs/fetch.md): Slide on MuJoCo C 0.257 over these 1,000 episodes; on MJX (float64 physics, 2 devices)
-# 0.260 over these 200 and 0.244 over C's 1,000 (the engines agree on 84.7% of those episodes); gymnasium 0.287 over
+# 0.260 over these 200 and 0.244 over C's 1,000 (the engines agree on 84.9% of those episodes); gymnasium 0.287 over
 # 600 (0.275 over 2,000 other seeds). With float32 physics MJX read 0.200 over these 200 and 0.212 over C's 1,000: a
 # sliding puck hops on the table and, in float32, slides further. Slide is chaotic: a rounding-level change of the
 # float32 step program moved MJX over these 200 from 0.275 to 0.200, hence C's 1,000 episodes here.

@@ -22,7 +22,7 @@ class FetchConfig:
     mjx_devices: local JAX devices the MJX batch is split over (0 = auto: on CPU all local devices, which is
     one unless JAXPHASE_CPU_DEVICES=N splits the CPU, see `envs.fetch.xla_flags`; on an accelerator one);
     mjx_precision: the arithmetic of MJX's physics inside an env step, "float32", "float64" or "auto" (float64
-    on CPU, where it costs 0-25% of MJX's speed and Slide's success rate needs it; float32 on an accelerator);
+    on CPU, where it costs about 10-16% of MJX's speed and Slide's success rate needs it; float32 on an accelerator);
     the state is float32 between env steps either way, as with the MuJoCo C backend (docs/fetch.md)."""
 
     task: str = "pick-and-place"

@@ -77,7 +77,7 @@ def default_backend() -> str:
 
 
 def mjx_precision(setting: str) -> str:
-    """FetchConfig.mjx_precision resolved: "auto" is float64 on CPU (0-25% slower than float32 there, and Slide's
+    """FetchConfig.mjx_precision resolved: "auto" is float64 on CPU (10-16% slower than float32 there, and Slide's
     success rate needs it: docs/fetch.md), float32 on an accelerator."""
     if setting != "auto":
         return setting

@@ -77,32 +77,35 @@ mlir.register_lowering(float64_call_p, _lowering)
 def float64_call(one: Callable, many: Callable) -> Callable:
     """A function of float32 arrays (a pytree) computed as `one` (one env) or, under `vmap`, `many` (a
     leading batch axis), both free to compute in float64 inside; returns float32 like `one`."""
-    cache: dict = {}
+    bodies: dict = {}  # per input tree: its Body and the output tree (set by tracing `one`)
 
-    def out_avals(per_env):
-        key = tuple((a.shape, np.dtype(a.dtype)) for a in per_env)
-        if key not in cache:
-            with jax.enable_x64(True):
-                out = jax.eval_shape(lambda *a: flat_one(*a), *[jax.ShapeDtypeStruct(a.shape, a.dtype) for a in per_env])
-            cache[key] = [jax.core.ShapedArray(o.shape, o.dtype) for o in out]
-        return cache[key]
+    def body_for(tree) -> tuple[Body, dict]:
+        if tree not in bodies:
+            out_tree: dict = {}
+            shapes: dict = {}
 
-    trees: dict = {}
+            def flat_one(*flat):
+                leaves, out_tree["tree"] = jax.tree.flatten(one(*jax.tree.unflatten(tree, flat)))
+                return leaves
 
-    def flat_one(*flat):
-        out = one(*jax.tree.unflatten(trees["in"], flat))
-        leaves, trees["out"] = jax.tree.flatten(out)
-        return leaves
+            def flat_many(*flat):
+                return jax.tree.leaves(many(*jax.tree.unflatten(tree, flat)))
 
-    def flat_many(*flat):
-        leaves, _ = jax.tree.flatten(many(*jax.tree.unflatten(trees["in"], flat)))
-        return leaves
+            def out_avals(per_env):
+                key = tuple((a.shape, np.dtype(a.dtype)) for a in per_env)
+                if key not in shapes:
+                    specs = [jax.ShapeDtypeStruct(a.shape, a.dtype) for a in per_env]
+                    with jax.enable_x64(True):
+                        shapes[key] = [jax.core.ShapedArray(o.shape, o.dtype) for o in jax.eval_shape(flat_one, *specs)]
+                return shapes[key]
 
-    body = Body(flat_one, flat_many, out_avals)
+            bodies[tree] = Body(flat_one, flat_many, out_avals), out_tree
+        return bodies[tree]
 
     def call(*args):
-        flat, trees["in"] = jax.tree.flatten(args)
+        flat, tree = jax.tree.flatten(args)
+        body, out_tree = body_for(tree)
         out = float64_call_p.bind(*flat, body=body, batch=0)
-        return jax.tree.unflatten(trees["out"], out)
+        return jax.tree.unflatten(out_tree["tree"], out)
 
     return call

@@ -208,7 +208,6 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
             jaxpr, out_shape = jax.make_jaxpr(lambda *f: fn(*jax.tree.unflatten(tree, f)), return_shape=True)(*specs)
             traced[key] = jaxpr, jax.tree.structure(out_shape)
         jaxpr, out_tree = traced[key]
-
         return lambda *args: jax.tree.unflatten(out_tree, jaxpr_as_fun(jaxpr)(*jax.tree.leaves(args)))
 
     def pad_to(a, n):
