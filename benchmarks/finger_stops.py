@@ -45,7 +45,8 @@ def measure(task: str, limited: bool, precision: str) -> dict:
         model.jnt_limited[fingers] = 0
     starts, actions = fs.probe_start_states(task), fs.probe_actions(task)
     gym = fs.gym_probe_grip(task, starts, actions)
-    out = {"limited": limited, "precision": precision, "stop_switches": fs.finger_stop_switches(task, starts, actions).tolist()}
+    switches = fs.finger_stop_switches(task, starts, actions).tolist()
+    out = {"limited": limited, "precision": precision, "stop_switches": switches}
     grips = {}
     for backend in ("mujoco", "mjx"):
         t0 = time.perf_counter()

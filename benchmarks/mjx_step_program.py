@@ -12,7 +12,9 @@
 Each variant in a fresh process (MJX on 2 CPU devices): the bench's rollout (`jaxphase bench env`:
 `lax.scan` of `--steps` vmapped env steps from `--batch` resets) lowered (tracing) and compiled (XLA)
 apart, then the median of 3 timed runs and a checksum of the observations. Variants alternate for
-`--repeats` rounds; medians and ratios printed.
+`--repeats` rounds; medians and ratios printed. MJX's physics in float32 (`precision="float32"`), as these
+figures were taken: in float64, the CPU default since 2026-12-16, `trace_once` does not apply (the step is
+one opaque primitive, `envs.fetch.local_x64`).
 
     python benchmarks/mjx_step_program.py [--task slide] [--batch 64] [--repeats 2]
 """
@@ -47,7 +49,7 @@ def measure(task: str, batch: int, steps: int, variant: str) -> dict:
     env = Fetch(FetchConfig(task=task, backend="mjx", horizon=10**9))
     trace_once, share_kinematics = VARIANTS[variant]
     p = env.physics
-    env.physics = MjxPhysics(p.model, p.n_substeps, p.block_gripper, p.chunk, devices=p.devices, precision=p.precision,
+    env.physics = MjxPhysics(p.model, p.n_substeps, p.block_gripper, p.chunk, devices=p.devices, precision="float32",
                              trace_once=trace_once, share_kinematics=share_kinematics)
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
     fn = _rollout(env, batch, steps)

@@ -6,8 +6,8 @@ backend and batch, compile time measured apart; gymnasium-robotics: its own env 
 (one process, one core, as users run it).
 
 MJX backends: "mjx" splits the batch over all local JAX devices (the CLI splits the CPU into one device per
-core, `--cpu-devices`), "mjx-1dev" runs it on one device, "mjx-plain" is "mjx" with plain `mjx.step`, "mjx-f32" is "mjx" with
-the physics in float32 ("mjx" on CPU steps it in float64: `FetchConfig.mjx_precision="auto"`).
+core, `--cpu-devices`), "mjx-1dev" runs it on one device, "mjx-plain" is "mjx" with plain `mjx.step`,
+"mjx-f32" is "mjx" with the physics in float32 ("mjx" on CPU steps it in float64: `FetchConfig.mjx_precision="auto"`).
 """
 
 from __future__ import annotations
@@ -57,7 +57,8 @@ BACKENDS = ("mujoco", *MJX_VARIANTS)
 
 def bench_backend(task: str, backend: str, batch: int, steps: int, repeats: int) -> dict:
     """backend: "mujoco" or one of MJX_VARIANTS ("mjx" on all local devices, "mjx-1dev" on one, "mjx-plain":
-    plain `mjx.step`, without C's equality term; "mjx-f32": the physics in float32, where "mjx" on CPU runs it in float64)."""
+    plain `mjx.step`, without C's equality term; "mjx-f32": the physics in float32, where "mjx" on CPU runs it
+    in float64)."""
     if backend in MJX_VARIANTS:
         cfg = FetchConfig(task=task, backend="mjx", horizon=10**9, **MJX_VARIANTS[backend])
     else:

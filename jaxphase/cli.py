@@ -123,7 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
                      default=["mujoco", "mjx", "mjx-1dev"],
                      help="fetch only: physics backends to measure (mjx: the batch split over all local JAX "
                           "devices, on CPU the --cpu-devices; mjx-1dev: on one device; mjx-plain: plain "
-                          "mjx.step, without MuJoCo C's equality term; mjx-f32: mjx with the physics in float32, where mjx on CPU steps it in float64)")
+                          "mjx.step, without MuJoCo C's equality term; mjx-f32: mjx with the physics in "
+                          "float32, where mjx on CPU steps it in float64)")
     env.add_argument("--cpu-devices", type=_positive_int, default=None,
                      help="fetch MJX on CPU: JAX devices the CPU is split into (default: JAXPHASE_CPU_DEVICES, "
                           "else one per core; 1 = unsplit)")

@@ -51,11 +51,13 @@ GYM_EPISODES = {"pick-and-place": 200, "slide": 600}
 # probes alone in their chunk: in a chunk shared with demonstrator episodes (grasps, many solver rows) the
 # probes' float32 MJX results differ from C's by 2e-5 to 3e-5 m over 20 steps, against 5e-7 to 6e-7 alone
 # (measured on one device; the cause was not traced: presumably XLA:CPU rounds a bigger batch differently
-# and the solver's discrete stopping rules amplify it; test_backends_agree_before_contact). Slide has no
-# probe held to 1e-5 and keeps 4 big chunks.
+# and the solver's discrete stopping rules amplify it; test_backends_agree_before_contact). Slide keeps 4 big
+# chunks (in float32 physics its probes missed 1e-5 anyway, at the finger stops; in float64 they are exact).
 CHUNK = {"pick-and-place": PROBES, "slide": 52}
 MJX_DEVICES = 2     # JAX devices of the MJX child process (one per core on the 2-core CI machine)
-MJX_PRECISION = "auto"  # FetchConfig.mjx_precision of the MJX envs (benchmarks/finger_stops.py sets float32)
+# FetchConfig.mjx_precision of the MJX envs: float64 physics, the CPU default, whose parity the tests assert
+# (also on an accelerator, where "auto" would be float32); benchmarks/finger_stops.py sets each precision
+MJX_PRECISION = "float64"
 
 
 def gym_env(task: str):

@@ -202,11 +202,12 @@ def test_mjx_precision_reaches_the_physics():
         state = jax.jit(jax.vmap(env.state_from_physics))(physics, goal)
         assert state.obs.dtype == jnp.float32 and state.pipeline_state.physics.qpos.dtype == jnp.float32
         obs[precision] = np.asarray(state.obs)
-    assert Fetch(FetchConfig(task="pick-and-place", backend="mjx")).physics.precision == "float64"  # on CPU
+    auto = Fetch(FetchConfig(task="pick-and-place", backend="mjx")).physics.precision
+    assert auto == ("float64" if jax.default_backend() == "cpu" else "float32")
     theirs = np.asarray(jax.jit(jax.vmap(c.state_from_physics))(physics, goal).obs)
     gap64, gap32 = (np.abs(obs[p] - theirs).max() for p in ("float64", "float32"))
     print(f"MJX vs MuJoCo C observation: float64 {gap64:.1e}, float32 {gap32:.1e}")
-    np.testing.assert_array_equal(obs["auto"], obs["float64"])
+    np.testing.assert_array_equal(obs["auto"], obs[auto])
     assert gap64 <= 1e-7 < gap32, (gap64, gap32)
 
 

@@ -60,3 +60,19 @@ def test_batched_by_its_own_rule_under_nested_vmap_scan_and_jit():
                 assert out["picks"][s, t, e].tolist() == one["picks"].tolist()
                 np.testing.assert_array_equal(np.asarray(out["tiny"][s, t, e]), np.asarray(one["tiny"]))
     assert out["picks"][0, 0, 0].tolist() == [1, 2]
+
+
+def test_unbatched_and_moved_arguments_are_batched_like_vmap():
+    """`in_axes` other than 0 and None (the rule's moveaxis and broadcast paths), nested with mixed axes."""
+    xs = jnp.asarray(np.stack([np.roll(OFFSETS, k) for k in range(3)]))  # (3, 4)
+    scale = jnp.float32(3.0)
+    out = jax.jit(jax.vmap(f, in_axes=(1, None)))(xs.T, scale)  # batch on axis 1 of x, scale broadcast
+    for e in range(3):
+        assert out["picks"][e].tolist() == f(xs[e], scale)["picks"].tolist()
+    scales = jnp.asarray([1.0, 2.0], jnp.float32)
+    grid = jax.jit(jax.vmap(jax.vmap(f, in_axes=(0, None)), in_axes=(None, 0)))(xs, scales)  # (2, 3)
+    for s_ in range(2):
+        for e in range(3):
+            np.testing.assert_array_equal(np.asarray(grid["tiny"][s_, e]), np.asarray(f(xs[e], scales[s_])["tiny"]))
+    with jax.disable_jit():  # eager calls go through one cached jit, also under disable_jit
+        assert f(xs[0], scale)["picks"].tolist() == [1, 2]

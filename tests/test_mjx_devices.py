@@ -54,7 +54,8 @@ out["single_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in zip(single, fn
 # it; a plain local enable_x64 fails there (envs/fetch/local_x64.py), so the references are one device and NumPy
 def wide(x, y):
     with jax.enable_x64(True):
-        z = jnp.sin(x.astype(jnp.float64)) * y.astype(jnp.float64) + 1e-9 * jnp.argmax(x)
+        wide = 1.0 + x.astype(jnp.float64) * 1e-12  # differences below float32's resolution
+        z = jnp.sin(x.astype(jnp.float64)) * y.astype(jnp.float64) + 0.1 * jnp.argmax(wide * y.astype(jnp.float64))
         return z.astype(jnp.float32), x[0]
 def rollout(f):
     def run(x, y):
@@ -64,7 +65,10 @@ split64 = rollout(chunked_vmap(wide, chunk=3, devices=2, x64=True))
 one64 = rollout(chunked_vmap(wide, chunk=3, devices=1, x64=True))
 out["x64_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in zip(split64, one64))
 xs, ys = np.stack([x, 2 * x]).astype(np.float64), np.asarray(y, np.float64)
-ref = np.stack([np.sin(xs) * (ys[None, :, None] + c) + 1e-9 * np.argmax(xs, -1)[..., None] for c in (0.0, 1.0)], 1)
+def reference(c):  # float64 NumPy; argmax over 1 + x 1e-12, which float32 would see as ties (index 0)
+    yc = ys[None, :, None] + c
+    return np.sin(xs) * yc + 0.1 * np.argmax((1.0 + xs * 1e-12) * yc, -1)[..., None]
+ref = np.stack([reference(c) for c in (0.0, 1.0)], 1)
 out["x64_vs_numpy"] = float(np.abs(np.asarray(split64[0], np.float64) - ref).max())
 out["x64_device_set"] = len(split64[0].sharding.device_set)
 out["x64_dtypes"] = [str(a.dtype) for a in split64]

@@ -11,11 +11,15 @@ jax-ml/jax#5982).
 `float64_call` avoids all of it by making the float64 part one opaque primitive: float32 in and out, a
 batching rule of its own (it adds the batch axis to a parameter), and a lowering that traces and lowers
 the float64 body under `jax.enable_x64(True)`. Transformations outside never look inside it; no
-differentiation rule (the physics is not differentiated).
+differentiation rule (the physics is not differentiated). The body is traced when the program is lowered,
+so its Python errors surface at `jit(...).lower()` and `make_jaxpr` shows one `float64_call` equation.
+`jax.interpreters.batching.primitive_batchers` and `mlir.lower_fun` are JAX's extension points of the
+pinned jax 0.10.x (pyproject.toml): rerun tests/test_local_x64.py first after a JAX upgrade.
 """
 
 from __future__ import annotations
 
+import functools
 from typing import Callable
 
 import jax
@@ -36,18 +40,24 @@ class Body:
 
     def __init__(self, one: Callable, many: Callable, out_avals: Callable):
         self.one, self.many, self.out_avals = one, many, out_avals
+        self.eager: dict = {}  # batch -> the jitted primitive, for calls outside jit
 
 
-def _abstract_eval(*avals, body: Body, batch: int):
-    per_env = [jax.core.ShapedArray(a.shape[1:] if batch else a.shape, a.dtype) for a in avals]
-    return [jax.core.ShapedArray(((batch,) if batch else ()) + o.shape, o.dtype) for o in body.out_avals(per_env)]
+def _abstract_eval(*avals, body: Body, batch: int | None):
+    """batch: None for one env, else the size of every argument's leading axis."""
+    if batch is not None and any(not a.shape or a.shape[0] != batch for a in avals):
+        raise ValueError(f"float64_call: batch {batch}, argument shapes {[a.shape for a in avals]}")
+    per_env = [jax.core.ShapedArray(a.shape if batch is None else a.shape[1:], a.dtype, weak_type=a.weak_type)
+               for a in avals]
+    lead = () if batch is None else (batch,)
+    return [jax.core.ShapedArray(lead + o.shape, o.dtype) for o in body.out_avals(per_env)]
 
 
-def _batch(args, dims, *, body: Body, batch: int):
+def _batch(args, dims, *, body: Body, batch: int | None):
     size = next(a.shape[d] for a, d in zip(args, dims) if d is not None)
     moved = [jnp.broadcast_to(a, (size, *a.shape)) if d is None else jnp.moveaxis(a, d, 0)
              for a, d in zip(args, dims)]
-    if not batch:
+    if batch is None:
         out = float64_call_p.bind(*moved, body=body, batch=size)
         return out, [0] * len(out)
     # already batched inside: merge the new axis with the existing one (new-major), run, split again
@@ -56,16 +66,24 @@ def _batch(args, dims, *, body: Body, batch: int):
     return [o.reshape(size, batch, *o.shape[1:]) for o in out], [0] * len(out)
 
 
-def _lowering(ctx, *args, body: Body, batch: int):
+def _lowering(ctx, *args, body: Body, batch: int | None):
     def run(*flat):
-        return list(body.many(*flat) if batch else body.one(*flat))
+        out = list(body.one(*flat) if batch is None else body.many(*flat))
+        got = [(o.shape, o.dtype) for o in out]
+        declared = [(a.shape, a.dtype) for a in ctx.avals_out]
+        if got != declared:
+            raise TypeError(f"float64_call: the body returned {got}, its abstract evaluation declared {declared}")
+        return out
 
     with jax.enable_x64(True):
         return mlir.lower_fun(run, multiple_results=True)(ctx, *args)
 
 
-def _impl(*args, body: Body, batch: int):
-    return jax.jit(lambda *a: float64_call_p.bind(*a, body=body, batch=batch))(*args)
+def _impl(*args, body: Body, batch: int | None):
+    if batch not in body.eager:
+        body.eager[batch] = jax.jit(functools.partial(float64_call_p.bind, body=body, batch=batch))
+    with jax.disable_jit(False):  # under disable_jit the jit would call bind, which calls this again
+        return body.eager[batch](*args)
 
 
 float64_call_p.def_abstract_eval(_abstract_eval)
@@ -92,11 +110,12 @@ def float64_call(one: Callable, many: Callable) -> Callable:
                 return jax.tree.leaves(many(*jax.tree.unflatten(tree, flat)))
 
             def out_avals(per_env):
-                key = tuple((a.shape, np.dtype(a.dtype)) for a in per_env)
+                key = tuple((a.shape, np.dtype(a.dtype), a.weak_type) for a in per_env)
                 if key not in shapes:
-                    specs = [jax.ShapeDtypeStruct(a.shape, a.dtype) for a in per_env]
+                    specs = [jax.ShapeDtypeStruct(s, d, weak_type=w) for s, d, w in key]
                     with jax.enable_x64(True):
-                        shapes[key] = [jax.core.ShapedArray(o.shape, o.dtype) for o in jax.eval_shape(flat_one, *specs)]
+                        out = jax.eval_shape(flat_one, *specs)
+                    shapes[key] = [jax.core.ShapedArray(o.shape, o.dtype) for o in out]
                 return shapes[key]
 
             bodies[tree] = Body(flat_one, flat_many, out_avals), out_tree
@@ -105,7 +124,7 @@ def float64_call(one: Callable, many: Callable) -> Callable:
     def call(*args):
         flat, tree = jax.tree.flatten(args)
         body, out_tree = body_for(tree)
-        out = float64_call_p.bind(*flat, body=body, batch=0)
+        out = float64_call_p.bind(*flat, body=body, batch=None)
         return jax.tree.unflatten(out_tree["tree"], out)
 
     return call

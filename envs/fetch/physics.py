@@ -189,7 +189,7 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
     traces `fn` for the primal and again for the batch, as before 2026-12-16 (benchmarks/mjx_step_program.py).
     `x64`: `fn` computes in float64 inside (float32 in and out): each device's share then runs as one opaque
     primitive, traced and lowered under `jax.enable_x64` (`envs.fetch.local_x64.float64_call`), in the same
-    chunks."""
+    chunks; `trace_once` does not apply there."""
 
     traced = {}  # fn's jaxpr per input types: traced once, for the env and again for the batch rule
 
