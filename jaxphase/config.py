@@ -28,6 +28,7 @@ LOG_Z_SIGN = {"maximise": -1.0, "minimise": 1.0}  # the sign of w_r log Z in the
 LOG_Z_SIGNS = tuple(LOG_Z_SIGN)
 REWARD_VARIANTS = ("constant", "random")  # reward phasing V1, V2
 DISCRIMINATORS = ("airl", "gail")
+IRL_REWARDS = ("softplus", "logit", "shaping")  # reward.irl_reward: jaxphase.reward.discriminator.dense_reward
 DEMONSTRATOR_ENVS = ("pyflags", "fetch-pick-and-place", "fetch-slide")  # the envs with a rule demonstrator
 
 
@@ -184,10 +185,13 @@ class RewardConfig:
     `update_every` PPO updates (iterations); from `late_beta` on (when `late_phase`), alpha, the learning
     rate and the entropy coefficient take their `late_*` values. At beta = 1 the discriminator stops training.
     `demo_file`: demonstrations saved by `jaxphase demos` ("" = collect them when training starts).
+    `irl_reward`: the dense reward taken from the discriminator: "softplus" (-log(1 - D), the spec's), "logit"
+    (log D - log(1 - D)) or "shaping" (AIRL's f(s, s') alone, without the -log pi entropy term).
     """
 
     variant: str = "constant"
     discriminator: str = "airl"
+    irl_reward: str = "softplus"
     disc_hidden: tuple[int, ...] = (128, 128)
     disc_learning_rate: float = 3e-4
     disc_epochs: int = 1
@@ -207,6 +211,7 @@ class RewardConfig:
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         variant=(lambda v: v in REWARD_VARIANTS, f"one of {', '.join(REWARD_VARIANTS)}"),
         discriminator=(lambda v: v in DISCRIMINATORS, f"one of {', '.join(DISCRIMINATORS)}"),
+        irl_reward=(lambda v: v in IRL_REWARDS, f"one of {', '.join(IRL_REWARDS)}"),
         disc_hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
         disc_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
         disc_epochs=(_positive, "an integer >= 1"),
@@ -332,6 +337,9 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
     if cfg.method == "reward" and cfg.ppo.batch_size % cfg.reward.disc_minibatches:
         raise ConfigError(f"reward.disc_minibatches={cfg.reward.disc_minibatches} must divide num_envs x "
                           f"unroll_length = {cfg.ppo.batch_size}")
+    if cfg.method == "reward" and cfg.reward.irl_reward == "shaping" and cfg.reward.discriminator != "airl":
+        raise ConfigError(f"reward.irl_reward='shaping' needs reward.discriminator='airl' (GAIL has no f(s, s')), "
+                          f"got {cfg.reward.discriminator!r}; allowed with gail: softplus, logit")
     if cfg.method == "reward" and cfg.reward.demo_file and not Path(cfg.reward.demo_file).is_file():
         raise ConfigError(f"reward.demo_file={cfg.reward.demo_file!r}: no such file (write one with `jaxphase demos`, "
                           f"or leave it empty to collect the demonstrations when training starts)")

@@ -82,6 +82,27 @@ def idle_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> float:
     return float(np.mean(jax.jit(jax.vmap(episode))(jax.random.split(jax.random.PRNGKey(seed), episodes))))
 
 
+def random_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> float:
+    """Per-step success of uniformly random actions in [-1, 1] on the same protocol: what flailing alone gives
+    (a high-entropy policy's actions end up near this once the env clips them)."""
+    import jax.numpy as jnp
+
+    from jaxphase.envs_registry import make_env
+
+    env, spec = make_env(cfg.env)
+
+    def episode(k):
+        def step(s, k_step):
+            nxt = env.step(s, jax.random.uniform(k_step, (spec.size,), minval=-1.0, maxval=1.0))
+            return nxt, nxt.metrics["success"]
+
+        k_reset, k_steps = jax.random.split(k)
+        return jax.lax.scan(step, env.reset(k_reset), jax.random.split(k_steps, env.horizon))[1]
+
+    keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
+    return float(np.mean(jax.jit(jax.vmap(episode))(keys).astype(jnp.float32)))
+
+
 def step_curves(metrics: dict) -> list[dict]:
     """Per seed, ordered by iteration: env steps, per-step success, beta (1 for plain PPO: no phasing)."""
     out = []
@@ -121,7 +142,8 @@ def smooth(x: np.ndarray, k: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
-def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, idle: float | None = None) -> Path:
+def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, idle: float | None = None,
+           flail: float | None = None) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -143,6 +165,8 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, id
     ax.axhline(demo, color="k", ls="--", lw=1, label=f"rule player ({demo:.3f})")
     if idle is not None:
         ax.axhline(idle, color="k", ls=":", lw=1, label=f"zero actions ({idle:.3f})")
+    if flail is not None:
+        ax.axhline(flail, color="C3", ls=":", lw=1, label=f"uniform random actions ({flail:.3f})")
     ax.set_ylabel(f"per-step success (trailing mean)")
     ax.set_title(title)
     ax.grid(alpha=0.3)
@@ -210,6 +234,8 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         f"{demo['step_success_se']:.3f}, final-step success {demo['final_success']:.3f} ({demo_episodes} episodes)")
     idle = idle_success(configs["RP V1"], demo_episodes)
     say(f"zero actions on the same protocol: per-step success {idle:.3f}")
+    flail = random_success(configs["RP V1"], demo_episodes)
+    say(f"uniform random actions on the same protocol: per-step success {flail:.3f}")
     v1 = configs["RP V1"]
     summary = {
         "command": f"jaxphase reproduce fetch-reward --env {task} --scale {scale} --seeds {seeds}",
@@ -218,22 +244,28 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         "demonstrator_success": demo["step_success"], "demonstrator_success_se": demo["step_success_se"],
         "demonstrator_final_success": demo["final_success"], "demonstrator_episodes": demo_episodes,
         "paper_demonstrator_success": PAPER[task]["demonstrator"], "idle_success": idle,
-        "methods": methods, "wall_s": round(time.perf_counter() - start, 1),
+        "random_success": flail, "methods": methods, "wall_s": round(time.perf_counter() - start, 1),
+        "train_wall_s": round(sum(r["train_wall_s"] for r in methods.values()), 1),
         "machine": f"{platform.machine()}, {jax.device_count()} {jax.devices()[0].platform} device(s), "
                    f"{_cores()} cores, jax {jax.__version__}",
         "definitions": {
             "final_success": "mean per-step success (share of training steps with the object within 5 cm of the "
                              "goal) over each seed's last 10% of PPO updates, then the mean over seeds",
             "peak_success": "the highest trailing mean (1/30 of the run) of per-step success, mean over seeds",
+            "wall_s": "this call's wall time (a --resume of finished runs only re-measures the rule player and the "
+                      "floors)",
+            "train_wall_s": "the methods' training wall time, from their logs",
             "final_beta": "beta at the end of training (1 = the sparse task alone; plain PPO counts as 1)",
             "idle_success": "per-step success of zero actions (nothing moves) over demonstrator_episodes episodes",
+            "random_success": "per-step success of uniformly random actions in [-1, 1] over demonstrator_episodes "
+                              "episodes",
             "demonstrator_success": "per-step success of the rule player (demo_noise of the V1 preset) over "
                                     "demonstrator_episodes episodes of the same env and horizon",
         },
     }
     stem = f"fetch-reward-{task}" + ("-smoke" if scale == "smoke" else "")
-    fig = figure(curves, demo["step_success"], results / f"{stem}.png",
-                 f"Fetch{'PickAndPlace' if task == 'pick-and-place' else 'Slide'} reward phasing, {scale} scale", idle)
+    title = f"Fetch{'PickAndPlace' if task == 'pick-and-place' else 'Slide'} reward phasing, {scale} scale"
+    fig = figure(curves, demo["step_success"], results / f"{stem}.png", title, idle, flail)
     path = results / f"{stem}.json"
     path.write_text(json.dumps(summary, indent=1))
     return Reproduction(summary, fig, path)
@@ -248,4 +280,6 @@ def format_summary(summary: dict) -> str:
     lines.append(f"{'rule':<8} {summary['demonstrator_success']:>14.3f} {'':>7} {'':>11} "
                  f"{summary['paper_demonstrator_success']:>7.3f}")
     lines.append(f"{'zero act':<8} {summary['idle_success']:>14.3f}")
+    if "random_success" in summary:
+        lines.append(f"{'random':<8} {summary['random_success']:>14.3f}")
     return "\n".join(lines)

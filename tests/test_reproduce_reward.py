@@ -94,6 +94,7 @@ def test_reproduce_fetch_reward_smoke_writes_figure_json_and_phases_to_beta_one(
             assert (tmp_path / "runs" / METHODS[m] / "demonstrations.npz").is_file()
     assert 0.25 < s["demonstrator_success"] < 0.5  # the rule player: about 0.36 per step (spec)
     assert 0.0 <= s["idle_success"] < 0.1  # zero actions: only goals that start at the cube
+    assert 0.0 <= s["random_success"] < 0.1  # flailing: goals that start at the cube, and lucky pushes
     assert s["command"].startswith("jaxphase reproduce fetch-reward --env pick-and-place")
     img = imageio.imread(rep.figure)
     assert img.ndim == 3 and img.shape[0] > 400

@@ -19,6 +19,7 @@ from jaxphase.config import ConfigError, RewardConfig, PPOConfig, config_from_di
 from jaxphase.envs_registry import make_env
 from jaxphase.ppo.train import make_optimizer, make_train, with_learning_rate
 from jaxphase.reward import discriminator as irl
+from jaxphase.reward.algorithm import DISC_FIELDS
 from jaxphase.reward import schedule as phase
 from jaxphase.reward.demonstrations import DemonstrationsError, collect, load, save
 
@@ -35,7 +36,7 @@ def _mlp_by_hand(params: dict, x: np.ndarray) -> np.ndarray:
     return x[..., 0]
 
 
-def test_airl_reward_is_softplus_of_f_minus_log_pi_by_hand():
+def test_airl_reward_forms_equal_their_formulas_by_hand():
     gamma = 0.9
     disc = irl.Discriminator("airl", (8, 8), gamma)
     rng = np.random.default_rng(0)
@@ -53,6 +54,13 @@ def test_airl_reward_is_softplus_of_f_minus_log_pi_by_hand():
     d = 1.0 / (1.0 + np.exp(-(f - log_pi)))
     np.testing.assert_allclose(reward, -np.log(1.0 - d), rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(reward, np.log1p(np.exp(f - log_pi)), rtol=1e-5, atol=1e-6)
+    # The other two forms (reward.irl_reward): the logit log D - log(1 - D), and f alone (no -log pi term).
+    logit = disc.apply(params, batch, log_pi)
+    np.testing.assert_allclose(np.asarray(irl.dense_reward(logit, log_pi, "logit")), np.log(d / (1.0 - d)),
+                               rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(np.asarray(irl.dense_reward(logit, log_pi, "shaping")), f, rtol=1e-5, atol=1e-5)
+    shifted = np.asarray(irl.dense_reward(disc.apply(params, batch, log_pi - 3.0), log_pi - 3.0, "shaping"))
+    np.testing.assert_allclose(shifted, f, rtol=1e-5, atol=1e-5)  # pays nothing for a less likely action
 
 
 @pytest.mark.parametrize("kind", ["airl", "gail"])
@@ -352,6 +360,12 @@ def test_reward_config_errors_name_the_field():
                           "reward": {"disc_minibatches": 3}})
     # Plain PPO does not read the reward section's cross-checks.
     config_from_dict({"ppo": {"num_envs": 4, "unroll_length": 8}, "reward": {"disc_minibatches": 3}})
+    with pytest.raises(ConfigError, match=r"reward.irl_reward='f' is out of range: allowed one of softplus, logit, "
+                                          r"shaping"):
+        config_from_dict({"reward": {"irl_reward": "f"}})
+    with pytest.raises(ConfigError, match=r"reward.irl_reward='shaping' needs reward.discriminator='airl'"):
+        config_from_dict({"method": "reward", "env": PICK,
+                          "reward": {"discriminator": "gail", "irl_reward": "shaping"}})
     with pytest.raises(ConfigError, match="reward.demo_file='nowhere.npz': no such file"):
         config_from_dict({"method": "reward", "env": PICK, "reward": {"demo_file": "nowhere.npz"}})
 
@@ -383,3 +397,24 @@ def test_relabelled_reward_is_what_gae_and_the_value_loss_see(monkeypatch):
     plain, shifted = first_v_loss(None), first_v_loss(10.0)
     assert plain < 1.0  # the paper's 0/1 reward, mostly 0, and an untrained critic
     assert shifted > 50.0 * max(plain, 1e-3)  # targets ~ 10 sum_k 0.9^k, far from the critic's ~0
+
+
+def test_irl_reward_setting_reaches_the_relabelled_reward():
+    """reward.irl_reward picks the dense reward inside the trainer's relabel hook: at w = 1 (beta = 0, V1),
+    "shaping" adds f(s, s') = logit + log pi and "softplus" adds softplus(logit), on the same transitions."""
+    trainers = {form: make_train(config_from_dict({**TINY, "reward": {**TINY["reward"], "irl_reward": form}}))
+                for form in ("softplus", "shaping")}
+    state = jax.jit(trainers["softplus"].init)(jax.random.PRNGKey(0))
+    demos = trainers["softplus"].demonstrations.arrays()
+    n = 20
+    tr = {k: demos[k][:n] for k in DISC_FIELDS}
+    tr = {**tr, "reward": np.zeros((n,), np.float32), "log_prob": np.linspace(-6.0, 2.0, n).astype(np.float32)}
+    model = (state.params, state.obs_stats)
+    out = {form: jax.jit(t.algorithm.relabel)(state.schedule, tr, model, jax.random.PRNGKey(1))[0]["reward"]
+           for form, t in trainers.items()}
+    disc = irl.Discriminator("airl", tuple(TINY["reward"]["disc_hidden"]), TINY["ppo"]["gamma"])
+    stats = state.obs_stats
+    batch = {**tr, "obs": stats.normalize(tr["obs"]), "next_obs": stats.normalize(tr["next_obs"])}
+    logit = np.asarray(disc.apply(state.schedule.disc_params, batch, tr["log_prob"]))
+    np.testing.assert_allclose(np.asarray(out["softplus"]), np.log1p(np.exp(logit)), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(out["shaping"]), logit + tr["log_prob"], rtol=1e-5, atol=1e-5)

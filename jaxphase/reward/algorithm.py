@@ -66,7 +66,7 @@ def reward_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: 
         batch = normalised(model, {k: tr[k] for k in DISC_FIELDS})
         # log pi at collection (tr["log_prob"]): the policy the discriminator was last trained against.
         logit = disc.apply(schedule.disc_params, batch, tr["log_prob"])
-        dense = irl.dense_reward(logit)
+        dense = irl.dense_reward(logit, tr["log_prob"], r.irl_reward)
         w = phase.weight(schedule.phase, r)
         reward = phase.blend(tr["reward"], dense, w, r.variant, key)
         return {**tr, "reward": reward}, {"dense_reward": dense.mean(), "w": w,

@@ -2,7 +2,8 @@
 
 AIRL: f(s, s') = g(s) + gamma (1 - terminal) h(s') - h(s) with g, h ReLU MLPs, and the discriminator's
 logit is f - log pi(a|s), so D = sigmoid(f - log pi). GAIL: the logit is an MLP of (s, a). Both give the
-dense reward r_IRL = -log(1 - D) = softplus(logit), and are trained with the logistic loss
+dense reward r_IRL = -log(1 - D) = softplus(logit) by default (`dense_reward` has the other forms), and are
+trained with the logistic loss
 -E_policy[log(1 - D)] - E_demo[log D] = E_policy[softplus(l)] + E_demo[softplus(-l)].
 """
 
@@ -12,6 +13,8 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 import optax
+
+from jaxphase.config import IRL_REWARDS
 
 
 class _MLP(nn.Module):
@@ -50,9 +53,20 @@ class Discriminator(nn.Module):
         return self.d(jnp.concatenate([batch["obs"], batch["action"]], axis=-1))
 
 
-def dense_reward(logit: jax.Array) -> jax.Array:
-    """r_IRL = -log(1 - sigmoid(logit)) = softplus(logit)."""
-    return jax.nn.softplus(logit)
+def dense_reward(logit: jax.Array, log_pi: jax.Array | None = None, form: str = "softplus") -> jax.Array:
+    """The dense reward the policy is trained on, from the discriminator's logit.
+
+    "softplus": r_IRL = -log(1 - D) = softplus(logit), the spec's form. "logit": log D - log(1 - D) = the logit
+    itself (AIRL paper's generator reward). "shaping": AIRL's f(s, s') = logit + log pi, with no log pi term, so
+    the reward pays nothing for the policy's entropy (how imitation's AIRL trains its generator).
+    """
+    if form == "softplus":
+        return jax.nn.softplus(logit)
+    if form == "logit":
+        return logit
+    if form == "shaping":
+        return logit + log_pi
+    raise ValueError(f"reward.irl_reward={form!r}: allowed {', '.join(IRL_REWARDS)}")
 
 
 def loss(logit_policy: jax.Array, logit_demo: jax.Array) -> jax.Array:
