@@ -15,6 +15,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Callable
 
 import jax
 import numpy as np
@@ -63,44 +64,36 @@ def demonstrator_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> 
             "final_success": float(per_episode[:, -1].mean()), "episodes": episodes}
 
 
-def idle_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> float:
-    """Per-step success of the policy that never moves (zero actions) on the same protocol: the floor that
-    episodes whose goal already lies within 5 cm of the object give without any skill."""
-    import jax.numpy as jnp
-
-    from jaxphase.envs_registry import make_env
-
-    env, spec = make_env(cfg.env)
-
-    def episode(k):
-        def step(s, _):
-            nxt = env.step(s, jnp.zeros((spec.size,)))
-            return nxt, nxt.metrics["success"]
-
-        return jax.lax.scan(step, env.reset(k), None, length=env.horizon)[1]
-
-    return float(np.mean(jax.jit(jax.vmap(episode))(jax.random.split(jax.random.PRNGKey(seed), episodes))))
-
-
-def random_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> float:
-    """Per-step success of uniformly random actions in [-1, 1] on the same protocol: what flailing alone gives
-    (a high-entropy policy's actions end up near this once the env clips them)."""
-    import jax.numpy as jnp
-
+def _floor_success(cfg: TrainConfig, episodes: int, seed: int, action: Callable) -> float:
+    """Per-step success of `action(key, size)` played at every step on the training protocol: one jitted vmap
+    over episodes of a scan over the horizon."""
     from jaxphase.envs_registry import make_env
 
     env, spec = make_env(cfg.env)
 
     def episode(k):
         def step(s, k_step):
-            nxt = env.step(s, jax.random.uniform(k_step, (spec.size,), minval=-1.0, maxval=1.0))
+            nxt = env.step(s, action(k_step, spec.size))
             return nxt, nxt.metrics["success"]
 
-        k_reset, k_steps = jax.random.split(k)
-        return jax.lax.scan(step, env.reset(k_reset), jax.random.split(k_steps, env.horizon))[1]
+        # Every floor starts from the same states: env.reset(k).
+        return jax.lax.scan(step, env.reset(k), jax.random.split(jax.random.fold_in(k, 1), env.horizon))[1]
 
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
-    return float(np.mean(jax.jit(jax.vmap(episode))(keys).astype(jnp.float32)))
+    return float(np.mean(np.asarray(jax.jit(jax.vmap(episode))(keys), np.float64)))
+
+
+def idle_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> float:
+    """Per-step success of the policy that never moves (zero actions) on the same protocol: the floor that
+    episodes whose goal already lies within 5 cm of the object give without any skill."""
+    return _floor_success(cfg, episodes, seed, lambda key, size: jax.numpy.zeros((size,)))
+
+
+def random_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> float:
+    """Per-step success of uniformly random actions in [-1, 1] on the same protocol: what flailing alone gives
+    (a high-entropy policy's actions end up near this once the env clips them)."""
+    return _floor_success(cfg, episodes, seed,
+                          lambda key, size: jax.random.uniform(key, (size,), minval=-1.0, maxval=1.0))
 
 
 def step_curves(metrics: dict) -> list[dict]:
