@@ -1,5 +1,5 @@
 # Two commands a new user needs (see README):
-#   make run   - the main job: a short PPO training on PyFlags (CPU preset), its learning curve and a video
+#   make run   - the main job: temporal phasing against PPO on PyFlags (a few minutes), the figure and a video
 #   make test  - the whole test suite
 # Both create .venv and install the project into it on first use.
 
@@ -16,12 +16,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e '.[dev]'
 	touch $(STAMP)
 
-RUN := runs/pyflags-ppo-cpu
+RUN := runs/demo
 
 run: $(STAMP)
 	rm -rf $(RUN)
-	$(BIN)/jaxphase train configs/pyflags/ppo_cpu.yaml --out $(RUN)
-	$(BIN)/jaxphase eval $(RUN) --episodes 4 --video $(RUN)/eval.mp4
+	$(BIN)/jaxphase reproduce pyflags-temporal --scale demo --out $(RUN)
+	$(BIN)/jaxphase eval $(RUN)/temporal --episodes 4 --video $(RUN)/phased-policy.mp4
 
 play: $(STAMP)
 	$(BIN)/jaxphase play --steps 2000 --seed 0 --video runs/play.mp4

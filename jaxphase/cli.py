@@ -86,9 +86,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "fetch-reward: Figures A.4 / A.5 (reward phasing V1, V2 vs PPO on the sparse reward)")
     rep.add_argument("--env", choices=["pick-and-place", "slide"], default="pick-and-place",
                      help="fetch-reward only: the Fetch task (default pick-and-place)")
-    rep.add_argument("--scale", choices=["cpu", "paper", "smoke"], default="cpu",
+    rep.add_argument("--scale", choices=["cpu", "paper", "smoke", "demo"], default="cpu",
                      help="cpu: the *_cpu.yaml presets (about an hour on 2 cores); paper: the appendix's settings; "
-                          "smoke: seconds, checks the pipeline only")
+                          "smoke: seconds, checks the pipeline only; demo (pyflags-temporal): TP V1 against PPO in "
+                          "a few minutes, what `make run` shows")
     rep.add_argument("--seeds", type=_positive_int, default=None,
                      help="seeds per method, trained as one vmap (default 4 for pyflags-temporal, 2 for fetch-reward)")
     rep.add_argument("--out", default=None, help="run directory (default runs/reproduce-<experiment>-<scale>)")
@@ -284,10 +285,13 @@ def _reproduce(args: argparse.Namespace) -> int:
         if args.experiment == "fetch-reward":
             from jaxphase.reproduce_reward import format_summary, reproduce_fetch_reward
 
+            if args.scale == "demo":
+                raise ConfigError("--scale demo is for pyflags-temporal; fetch-reward allows cpu, paper, smoke")
             rep = reproduce_fetch_reward(args.env, args.scale, args.seeds or 2, args.out, args.results, args.resume,
                                          args.eval_episodes, show_progress=not args.quiet)
         else:
-            rep = reproduce_pyflags_temporal(args.scale, args.seeds or 4, args.out, args.results, args.resume,
+            default_seeds = 2 if args.scale == "demo" else 4
+            rep = reproduce_pyflags_temporal(args.scale, args.seeds or default_seeds, args.out, args.results, args.resume,
                                              args.eval_episodes, show_progress=not args.quiet)
     except ConfigError as err:
         return _fail(str(err))

@@ -23,6 +23,19 @@ ACTIVATIONS = ("tanh", "relu")
 METHODS = ("ppo", "temporal", "reward")
 MIXINGS = ("step", "block", "prefix")  # temporal phasing V1, V2, V3
 SCHEDULES = ("dynamic", "fixed")
+# The authors' released code as named options (../shared/spec/authors-code.md), each with the appendix's value first
+BETA_UPDATES = ("add", "double")  # beta <- beta + alpha, or the authors' beta <- 2 beta + alpha
+PASS_BARS = ("threshold", "running_mean")  # window score >= threshold, or >= max(threshold, mean of earlier windows)
+DEMO_NOISE_MODES = ("per_dim", "per_step")  # eps noise drawn per action dimension, or once for the whole action
+DEMO_QS = ("density", "constant")  # the stored behaviour probability: the noisy player's, or the authors' constants
+Z_FORMS = ("appendix", "authors")  # Z over demonstrator steps, or the mask inside the clip (+ L_RL / batch size)
+# temporal.demo_loss: the objective on demonstrator steps (jaxphase.temporal.imitation)
+DEMO_LOSSES = ("is", "sil", "awr", "dapg")
+BC_TARGETS = ("taken", "rule")  # imitate the action the noisy demonstrator took, or its clean rule action
+IMITATION_LOG_STDS = ("learned", "fixed")  # the imitation term trains the policy's log-std too, or not
+# which steps the imitation term covers: the demonstrator's, or every step (the RL policy's labelled with the
+# rule action, as DAgger does: needs bc_target rule)
+IMITATION_STEPS = ("demo", "all")
 # the IS term's w_r log Z: maximised as in guided policy search (loss - w_r log Z), or the spec's literal + w_r log Z
 LOG_Z_SIGN = {"maximise": -1.0, "minimise": 1.0}  # the sign of w_r log Z in the loss
 LOG_Z_SIGNS = tuple(LOG_Z_SIGN)
@@ -137,6 +150,15 @@ class TemporalConfig:
     ("block", V2) or for an episode prefix of beta x horizon steps ("prefix", V3).
     schedule: "dynamic" (after every `window` finished episodes, beta += alpha if their mean game score is
     >= threshold) or "fixed" (beta += alpha every `fixed_interval` episodes).
+    The authors' code (../shared/spec/authors-code.md), one switch each: beta_update "double" (beta <- 2 beta +
+    alpha), free_first_window (the first window passes), pass_bar "running_mean" (score >= max(threshold, mean
+    of all earlier windows)), demo_noise_mode "per_step" (one noise draw for the whole action), demo_q
+    "constant" (q = (1 - eps)^3 or (eps / 2)^3), z_form "authors" (the mask inside Z's clip, L_RL over the
+    minibatch), reward_scale (100: +-100 per capture), w_r_adapt false (w_r stays at w_r_init).
+    demo_loss: the objective on demonstrator steps: "is" (the appendix's IS term alone) or the IS term plus
+    an imitation term of weight imitation_coef on `bc_target` actions: "sil" (log-likelihood where A > 0),
+    "awr" (weighted by min(exp(A / awr_temperature), awr_max_weight)), "dapg" (all steps, weight x (1 - beta)); imitation_log_std "fixed" keeps the term off the log-std;
+    imitation_steps "all" applies it to the RL policy's steps too, labelled with the rule action (DAgger).
     log_z: the regulariser w_r log Z of the IS term is "maximise"d (the loss has - w_r log Z: guided policy
     search's objective, which keeps the policy's mass on the demonstrator's actions) or "minimise"d (the
     spec's literal + w_r log Z, kept as an ablation); docs/temporal_phasing.md says why the first is default.
@@ -157,6 +179,23 @@ class TemporalConfig:
     w_r_min: float = 1e-6
     w_r_max: float = 1e-2
     log_z: str = "maximise"
+    # The authors' code (docs/temporal_phasing.md, "The authors' code as options"); defaults = the appendix.
+    beta_update: str = "add"
+    free_first_window: bool = False
+    pass_bar: str = "threshold"
+    demo_noise_mode: str = "per_dim"
+    demo_q: str = "density"
+    z_form: str = "appendix"
+    reward_scale: float = 1.0
+    w_r_adapt: bool = True
+    # Imitation on demonstrator steps (docs/temporal_phasing.md, "Imitation that does not vanish").
+    demo_loss: str = "is"
+    imitation_coef: float = 0.1
+    awr_temperature: float = 1.0
+    awr_max_weight: float = 20.0
+    bc_target: str = "taken"
+    imitation_log_std: str = "learned"
+    imitation_steps: str = "demo"
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         mixing=(lambda v: v in MIXINGS, f"one of {', '.join(MIXINGS)}"),
@@ -172,6 +211,19 @@ class TemporalConfig:
         w_r_min=(_positive, "a number > 0"),
         w_r_max=(_positive, "a number > 0"),
         log_z=(lambda v: v in LOG_Z_SIGNS, f"one of {', '.join(LOG_Z_SIGNS)}"),
+        beta_update=(lambda v: v in BETA_UPDATES, f"one of {', '.join(BETA_UPDATES)}"),
+        pass_bar=(lambda v: v in PASS_BARS, f"one of {', '.join(PASS_BARS)}"),
+        demo_noise_mode=(lambda v: v in DEMO_NOISE_MODES, f"one of {', '.join(DEMO_NOISE_MODES)}"),
+        demo_q=(lambda v: v in DEMO_QS, f"one of {', '.join(DEMO_QS)}"),
+        z_form=(lambda v: v in Z_FORMS, f"one of {', '.join(Z_FORMS)}"),
+        reward_scale=(_positive, "a number > 0"),
+        demo_loss=(lambda v: v in DEMO_LOSSES, f"one of {', '.join(DEMO_LOSSES)}"),
+        imitation_coef=(lambda v: v >= 0.0, "a number >= 0"),
+        awr_temperature=(_positive, "a number > 0"),
+        awr_max_weight=(_positive, "a number > 0"),
+        bc_target=(lambda v: v in BC_TARGETS, f"one of {', '.join(BC_TARGETS)}"),
+        imitation_log_std=(lambda v: v in IMITATION_LOG_STDS, f"one of {', '.join(IMITATION_LOG_STDS)}"),
+        imitation_steps=(lambda v: v in IMITATION_STEPS, f"one of {', '.join(IMITATION_STEPS)}"),
     )
 
 
@@ -329,6 +381,12 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
     if not t.w_r_min <= t.w_r_init <= t.w_r_max:
         raise ConfigError(f"temporal.w_r_init={t.w_r_init} is out of range: allowed a number in [temporal.w_r_min, "
                           f"temporal.w_r_max] = [{t.w_r_min}, {t.w_r_max}]")
+    if t.demo_q == "constant" and (t.demo_noise_mode != "per_step" or t.demo_jitter > 0.0):
+        raise ConfigError(f"temporal.demo_q='constant' (the authors' stored q) needs temporal.demo_noise_mode="
+                          f"'per_step' and temporal.demo_jitter=0, got {t.demo_noise_mode!r} and {t.demo_jitter}")
+    if t.imitation_steps == "all" and t.bc_target != "rule":
+        raise ConfigError(f"temporal.imitation_steps='all' labels the RL policy's steps with the rule action: it "
+                          f"needs temporal.bc_target='rule', got {t.bc_target!r}")
     if cfg.method == "temporal" and cfg.env.name != "pyflags":
         raise ConfigError(f"method=temporal needs env.name=pyflags (the env with a demonstrator), got {cfg.env.name!r}")
     if cfg.method == "reward" and cfg.env.name not in DEMONSTRATOR_ENVS:

@@ -12,7 +12,7 @@ COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", 
            "loss", "pg_loss", "v_loss", "entropy", "approx_kl", "grad_norm", "beta", "w_r", "window_score",
            "phase_episodes", "rl_fraction", "is_loss", "demo_log_rho", "step_success", "target_reward", "w",
            "dense_reward", "blended_reward", "disc_loss", "disc_acc_policy", "disc_acc_demo", "disc_active",
-           "learning_rate", "ent_coef", "wall_s")
+           "learning_rate", "ent_coef", "imitation_loss", "rule_distance", "fire_gap", "wall_s")
 
 
 class RunLog:
@@ -48,7 +48,7 @@ class RunLog:
                 self._csv.writerow({"iteration": it, "env_steps": it * batch, "seed": s, "wall_s": round(wall_s, 3),
                                     **row})
             for k in ("episode_return", "episode_score", "episode_success", "loss", "entropy", "approx_kl", "beta",
-                      "w_r", "rl_fraction", "is_loss", "demo_log_rho", "step_success", "dense_reward", "disc_loss",
+                      "w_r", "rl_fraction", "is_loss", "demo_log_rho", "rule_distance", "step_success", "dense_reward", "disc_loss",
                       "disc_acc_policy", "disc_acc_demo", "learning_rate"):
                 if k not in metrics:
                     continue

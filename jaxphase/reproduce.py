@@ -1,10 +1,11 @@
 """`jaxphase reproduce pyflags-temporal`: Figures A.2 and A.3 of the paper, at CPU or paper scale.
 
-Trains temporal phasing V1, V2, V3, V1 without IS, V1 with the fixed-step schedule and plain PPO (each a
-preset in configs/pyflags/, seeds as one vmap, through the same driver as `jaxphase train`, so every run
-has its logs and checkpoints and `--resume` continues an interrupted reproduction), measures the
-demonstrator on the same protocol, and writes one figure (game score and beta against episodes, mean and
-spread over seeds) and a JSON summary.
+Trains temporal phasing V1, V2, V3 (the presets' default TP), the appendix-faithful V1, the authors'-code
+V1, V1 without IS, V1 with the fixed-step schedule and plain PPO (each a preset in configs/pyflags/, seeds
+as one vmap, through the same driver as `jaxphase train`, so every run has its logs and checkpoints and
+`--resume` continues an interrupted reproduction), measures the demonstrator on the same protocol, and
+writes one figure (game score and beta against episodes, mean and spread over seeds) and a JSON summary.
+The `demo` scale is `make run`'s: TP V1 against PPO, short, for a first look.
 """
 
 from __future__ import annotations
@@ -31,15 +32,22 @@ METHODS = {
     "TP V1": "temporal",
     "TP V2": "temporal_v2",
     "TP V3": "temporal_v3",
+    "TP V1 appendix": "temporal_appendix",
+    "TP V1 authors": "temporal_authors",
     "TP no IS": "temporal_no_is",
     "TP fixed step": "temporal_fixed_step",
     "PPO": "ppo",
 }
-SCALES = ("cpu", "paper", "smoke")
+SCALES = ("cpu", "paper", "smoke", "demo")
+# The methods each scale trains. At paper scale the TP presets are the appendix's, so "TP V1" is it.
+SCALE_METHODS = {"cpu": tuple(METHODS), "smoke": tuple(METHODS), "demo": ("TP V1", "PPO"),
+                 "paper": tuple(m for m in METHODS if m != "TP V1 appendix")}
 # smoke: seconds per method, to check the pipeline (tests use it); not a result.
 SMOKE = ["env.horizon=64", "network.hidden=[16, 16]", "ppo.num_envs=4", "ppo.unroll_length=32",
          "ppo.num_minibatches=2", "ppo.update_epochs=1", "ppo.total_steps=768", "temporal.window=2",
          "temporal.fixed_interval=3", "run.chunk_iterations=3", "run.checkpoint_every=2"]
+# demo (`make run`): the CPU presets, shorter; a few minutes on 2 cores, compilation included.
+DEMO = ["ppo.total_steps=1_200_000", "run.chunk_iterations=10", "run.checkpoint_every=4"]
 # The paper's end values (Figures A.2, A.3), for 20,480-step episodes: not comparable in size with shorter ones.
 PAPER = {"TP V1": 1.6, "TP V2": -1.3, "TP V3": -2.5, "TP no IS": -3.8, "TP fixed step": -3.1}
 
@@ -52,13 +60,18 @@ def preset(method: str, scale: str) -> Path:
 
 
 def method_config(method: str, scale: str, seeds: int) -> TrainConfig:
-    overrides = [f"run.seeds={seeds}"] + (SMOKE if scale == "smoke" else [])
+    overrides = [f"run.seeds={seeds}"] + {"smoke": SMOKE, "demo": DEMO}.get(scale, [])
     return load_config(preset(method, scale), overrides)
 
 
 # --- measuring ------------------------------------------------------------------------------------------
 def policy_score(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321) -> list[float]:
     """Each seed's final policy alone (beta = 1, actions sampled as in training) on the same protocol."""
+    return [float(x) for x in policy_episode_scores(run, cfg, episodes, seed).mean(axis=1)]
+
+
+def policy_episode_scores(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321) -> np.ndarray:
+    """(seeds, episodes) game scores of each seed's final policy alone (beta = 1, sampled actions)."""
     from jaxphase import distributions
     from jaxphase.checkpoint import Checkpoints
     from jaxphase.ppo.train import make_train
@@ -77,7 +90,28 @@ def policy_score(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321) 
 
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
     per_seed = jax.jit(jax.vmap(lambda m: jax.vmap(lambda k: episode(m, k))(keys)))((state.params, state.obs_stats))
-    return [float(x) for x in np.asarray(per_seed).mean(axis=1)]
+    return np.asarray(per_seed, dtype=float)
+
+
+def standard_error(scores: np.ndarray) -> float:
+    """The standard error of the mean over seeds of per-seed means: sqrt(sum_s var_s / n_s) / n_seeds."""
+    scores = np.asarray(scores, dtype=float)
+    n = scores.shape[1]
+    return float(np.sqrt(np.sum(scores.var(axis=1, ddof=1) / n)) / scores.shape[0]) if n > 1 else math.nan
+
+
+def tail_mean(metrics: dict, key: str, fraction: float = 0.1) -> list[float]:
+    """Per seed: the mean of `key` over the last `fraction` of the iterations where it is defined (not NaN;
+    demo_log_rho, say, is NaN once beta = 1 leaves no demonstrator step)."""
+    out = []
+    for s in np.unique(metrics["seed"]):
+        rows = (metrics["seed"] == s) & ~np.isnan(metrics[key])
+        if not rows.any():
+            out.append(math.nan)
+            continue
+        v = metrics[key][rows]
+        out.append(float(v[-max(1, int(round(fraction * len(v)))):].mean()))
+    return out
 
 
 def episode_curves(metrics: dict) -> list[dict]:
@@ -129,10 +163,14 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, bi
     total = max(c["episodes"][-1] for cs in curves.values() for c in cs)
     edges = np.linspace(0, total, bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
-    fig, axes = plt.subplots(2, 2, figsize=(12, 7.5), sharex=True)
     panels = [("Figure A.2: variants", ["TP V1", "TP V2", "TP V3", "PPO"]),
-              ("Figure A.3: ablations", ["TP V1", "TP no IS", "TP fixed step", "PPO"])]
-    colours = {"TP V1": "C0", "TP V2": "C1", "TP V3": "C2", "TP no IS": "C3", "TP fixed step": "C4", "PPO": "C7"}
+              ("Figure A.3: ablations", ["TP V1", "TP V1 appendix", "TP V1 authors", "TP no IS", "TP fixed step",
+                                         "PPO"])]
+    if set(curves) <= {"TP V1", "PPO"}:  # the demo: one panel pair
+        panels = panels[:1]
+    fig, axes = plt.subplots(2, len(panels), figsize=(6 * len(panels), 7.5), sharex=True, squeeze=False)
+    colours = {"TP V1": "C0", "TP V2": "C1", "TP V3": "C2", "TP no IS": "C3", "TP fixed step": "C4", "PPO": "C7",
+               "TP V1 appendix": "C5", "TP V1 authors": "C6"}
     for col, (name, methods) in enumerate(panels):
         for row, key in enumerate(("score", "beta")):
             ax = axes[row, col]
@@ -190,11 +228,12 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
     results = Path(results) if results is not None else out
     results.mkdir(parents=True, exist_ok=True)
     out.mkdir(parents=True, exist_ok=True)
-    eval_episodes = eval_episodes or (16 if scale == "smoke" else 256)
+    eval_episodes = eval_episodes or {"smoke": 16, "demo": 64}.get(scale, 256)
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
-    configs = {m: method_config(m, scale, seeds) for m in METHODS}  # every preset checked before any training
+    # every preset checked before any training
+    configs = {m: method_config(m, scale, seeds) for m in SCALE_METHODS[scale]}
     if not resume:  # fail now, not after an hour of training the methods before it
-        refuse_existing_runs(out, METHODS.values())
+        refuse_existing_runs(out, [METHODS[m] for m in configs])
     start = time.perf_counter()
     curves, methods = {}, {}
     for i, (m, cfg) in enumerate(configs.items()):
@@ -208,20 +247,25 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
         curves[m] = episode_curves(metrics)
         finals = [final_window(c) for c in curves[m]]
         betas = [float(c["beta"][-1]) for c in curves[m]]
-        alone = policy_score(run, cfg, eval_episodes)
+        alone_scores = policy_episode_scores(run, cfg, eval_episodes)
+        alone = [float(x) for x in alone_scores.mean(axis=1)]
+        imitation = {k: tail_mean(metrics, k) for k in ("demo_log_rho", "rule_distance", "fire_gap", "entropy")}
         methods[m] = {
             "final_score": float(np.nanmean(finals)), "final_score_per_seed": finals,
             "final_beta": float(np.mean(betas)), "final_beta_per_seed": betas,
             "seeds_at_beta_1": int(sum(b >= 1.0 for b in betas)),
-            "policy_score": float(np.mean(alone)), "policy_score_per_seed": alone,
+            "policy_score": float(np.mean(alone)), "policy_score_se": standard_error(alone_scores),
+            "policy_score_per_seed": alone,
+            **{f"{k}_per_seed": v for k, v in imitation.items()},
+            **{k: _nanmean(v) for k, v in imitation.items()},
             "episodes_per_seed": [int(c["episodes"][-1]) for c in curves[m]],
             "env_steps_per_seed": result.env_steps, "wall_s": round(time.perf_counter() - t0, 1),
             "paper_final_score": PAPER.get(m), "preset": str(preset(m, scale).relative_to(CONFIGS.parent.parent)),
         }
         say(f"    final score {methods[m]['final_score']:+.3f} (last 10% of training episodes), final beta "
-            f"{methods[m]['final_beta']:.2f}, policy alone {methods[m]['policy_score']:+.3f}, "
-            f"{methods[m]['wall_s']:.0f} s")
-    demo_cfg = configs["TP V1"]
+            f"{methods[m]['final_beta']:.2f}, policy alone {methods[m]['policy_score']:+.3f} "
+            f"+- {methods[m]['policy_score_se']:.3f}, {methods[m]['wall_s']:.0f} s")
+    demo_cfg = configs["TP V1"]  # every method plays the same env, horizon and opponent
     demo_mean, demo_se = demonstrator_score(demo_cfg, eval_episodes * 4)
     say(f"demonstrator (eps {demo_cfg.temporal.demo_noise} rule player) on the same protocol: {demo_mean:+.3f} "
         f"+- {demo_se:.3f} over {eval_episodes * 4} episodes")
@@ -241,15 +285,26 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
             "final_beta": "beta at the end of training, mean over seeds",
             "policy_score": "the final policy alone (beta = 1, sampled actions) over policy_eval_episodes_per_seed "
                             "episodes of the same protocol, mean over seeds",
+            "policy_score_se": "standard error of policy_score: sqrt(sum over seeds of var / episodes) / seeds",
+            "demo_log_rho": "mean log(pi / q) on demonstrator steps over the last 10% of the iterations that had "
+                            "demonstrator steps",
+            "rule_distance": "mean |policy mean action - rule action| (angular, linear; env units) over all steps of "
+                             "the last 10% of iterations",
+            "fire_gap": "mean |P(fire) - rule fire| over the same steps",
             "demonstrator_score": "the eps-noisy rule player as blue on the same protocol",
         },
     }
-    stem = "pyflags-temporal" if scale != "smoke" else "pyflags-temporal-smoke"
+    stem = "pyflags-temporal" if scale in ("cpu", "paper") else f"pyflags-temporal-{scale}"
     fig = figure(curves, demo_mean, results / f"{stem}.png",
                  f"PyFlags temporal phasing, {scale} scale, horizon {demo_cfg.env.horizon}")
     path = results / f"{stem}.json"
     path.write_text(json.dumps(summary, indent=1))
     return Reproduction(summary, fig, path)
+
+
+def _nanmean(values) -> float:
+    v = np.asarray(values, dtype=float)
+    return float(np.nanmean(v)) if np.any(~np.isnan(v)) else math.nan
 
 
 def _cores() -> int:
@@ -259,14 +314,16 @@ def _cores() -> int:
 
 
 def format_summary(summary: dict) -> str:
-    lines = [f"{'method':<14} {'final score':>12} {'final beta':>11} {'at beta 1':>10} {'policy alone':>13} "
-             f"{'paper (H 20480)':>16}"]
+    lines = [f"{'method':<15} {'final score':>12} {'final beta':>11} {'at beta 1':>10} {'policy alone':>20} "
+             f"{'log pi/q':>9} {'rule dist':>10} {'paper (H 20480)':>16}"]
     for m, r in summary["methods"].items():
         paper = f"{r['paper_final_score']:+.1f}" if r["paper_final_score"] is not None else "-"
-        lines.append(f"{m:<14} {r['final_score']:>+12.3f} {r['final_beta']:>11.2f} "
-                     f"{r['seeds_at_beta_1']:>5}/{summary['seeds']:<4} {r['policy_score']:>+13.3f} {paper:>16}")
-    lines.append(f"demonstrator   {summary['demonstrator_score']:>+12.3f}  (+- {summary['demonstrator_score_se']:.3f})"
-                 f"{'':>22} {'~0':>16}")
+        alone = f"{r['policy_score']:+.3f} +- {r['policy_score_se']:.3f}"
+        lines.append(f"{m:<15} {r['final_score']:>+12.3f} {r['final_beta']:>11.2f} "
+                     f"{r['seeds_at_beta_1']:>5}/{summary['seeds']:<4} {alone:>20} {r['demo_log_rho']:>9.2f} "
+                     f"{r['rule_distance']:>10.3f} {paper:>16}")
+    lines.append(f"demonstrator    {summary['demonstrator_score']:>+12.3f}  (+- {summary['demonstrator_score_se']:.3f})"
+                 f"{'':>52} {'~0':>16}")
     return "\n".join(lines)
 
 

@@ -34,9 +34,12 @@ def _diff(a, b):
 
 
 def test_variant_presets_differ_from_v1_only_in_their_variant():
+    # V2 and V3 are variants of the presets' V1; the ablations (no IS, fixed step) of the appendix's V1, which
+    # at paper scale is temporal.yaml itself.
     for suffix, interval in (("", 1000), ("_cpu", 200)):
-        v1 = load_config(f"configs/pyflags/temporal{suffix}.yaml")
         for stem, change in VARIANTS.items():
+            base = "temporal" if stem in ("temporal_v2", "temporal_v3") or not suffix else "temporal_appendix"
+            v1 = load_config(f"configs/pyflags/{base}{suffix}.yaml")
             expect = dict(change)
             variant = load_config(f"configs/pyflags/{stem}{suffix}.yaml")
             if stem == "temporal_fixed_step":
@@ -46,6 +49,31 @@ def test_variant_presets_differ_from_v1_only_in_their_variant():
             if stem == "temporal_v2" and v1.temporal.block_steps == 4:
                 expect.pop("temporal.block_steps")
             assert _diff(v1, variant) == expect, stem + suffix
+
+
+AUTHORS = {"temporal.beta_update": "double", "temporal.free_first_window": True, "temporal.pass_bar": "running_mean",
+           "temporal.demo_noise_mode": "per_step", "temporal.demo_jitter": 0.0, "temporal.demo_q": "constant",
+           "temporal.z_form": "authors", "temporal.log_z": "minimise", "temporal.w_r_adapt": False,
+           "temporal.reward_scale": 100.0, "ppo.gae_lambda": 0.95, "ppo.ent_coef": 0.01, "ppo.update_epochs": 3,
+           "network.init_log_std": 0.0}
+
+
+def test_authors_preset_turns_on_every_authors_option_and_nothing_else():
+    assert _diff(load_config("configs/pyflags/temporal_appendix_cpu.yaml"),
+                 load_config("configs/pyflags/temporal_authors_cpu.yaml")) == AUTHORS
+    paper = load_config("configs/pyflags/temporal_authors.yaml")
+    assert (paper.ppo.num_envs, paper.ppo.unroll_length, paper.ppo.num_minibatches, paper.ppo.learning_rate) == (
+        1, 20480, 10, 3e-5)
+    for key, value in AUTHORS.items():
+        section, name = key.split(".")
+        assert getattr(getattr(paper, section), name) == value, key
+
+
+def test_the_appendix_preset_keeps_every_default_of_the_appendix():
+    t = load_config("configs/pyflags/temporal_appendix_cpu.yaml").temporal
+    assert (t.demo_loss, t.beta_update, t.free_first_window, t.pass_bar, t.demo_noise_mode, t.demo_q, t.z_form,
+            t.reward_scale, t.w_r_adapt) == ("is", "add", False, "threshold", "per_dim", "density", "appendix", 1.0,
+                                             True)
 
 
 def test_paper_presets_carry_table_a1_and_the_spec():
@@ -68,7 +96,8 @@ def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
     summary = json.loads(rep.json.read_text())
     assert set(summary["methods"]) == set(METHODS)
     for name, r in summary["methods"].items():
-        assert np.isfinite(r["final_score"]) and np.isfinite(r["policy_score"])
+        assert np.isfinite(r["final_score"]) and np.isfinite(r["policy_score"]) and r["policy_score_se"] >= 0
+        assert name == "PPO" or np.isfinite(r["rule_distance"]), name  # logged by every TP method
         assert 0.0 <= r["final_beta"] <= 1.0 and len(r["final_beta_per_seed"]) == 2
     assert summary["methods"]["PPO"]["final_beta"] == 1.0
     assert summary["methods"]["TP V1"]["final_beta"] > 0.0  # smoke games all end 0-0: every window passes

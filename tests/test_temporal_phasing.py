@@ -316,7 +316,8 @@ def test_w_r_falls_tenfold_on_improvement_rises_otherwise_within_bounds():
 def _numpy_update_phase(cfg: TemporalConfig, state: dict, done, score, ret) -> dict:
     """The rule written out: episodes in time-then-env order; an episode counts toward the window only if
     it began at the current advances; w_r follows each env's own previous return."""
-    s = {k: np.array(v, dtype=np.float64 if k in ("w_r", "last_return") else None) for k, v in state.items()}
+    s = {k: np.array(v, dtype=np.float64 if k in ("w_r", "last_return", "windows_total") else None)
+         for k, v in state.items()}
     rollout_advances = int(s["advances"])
     T, N = done.shape
     for t in range(T):
@@ -331,6 +332,7 @@ def _numpy_update_phase(cfg: TemporalConfig, state: dict, done, score, ret) -> d
                     if mean >= cfg.threshold and cfg.alpha * s["advances"] < 1 - 1e-6:
                         s["advances"] = s["advances"] + 1
                     s["window_sum"], s["window_count"], s["window_score"] = 0.0, 0, mean
+                    s["windows"], s["windows_total"] = s["windows"] + 1, s["windows_total"] + mean
             prev = s["last_return"][e]
             if not np.isnan(prev):
                 w = s["w_r"] / 10 if ret[t, e] > prev else s["w_r"] * 10
@@ -354,7 +356,7 @@ def test_update_phase_matches_the_rule_written_out_over_several_rollouts():
         state = update(state, jnp.asarray(done), jnp.asarray(score), jnp.asarray(ret))
         ref = _numpy_update_phase(cfg, ref, done, score, ret)
         for k, v in ref.items():
-            np.testing.assert_allclose(np.asarray(getattr(state, k)), v, rtol=1e-5, err_msg=k)
+            np.testing.assert_allclose(np.asarray(getattr(state, k)), v, rtol=1e-5, atol=1e-6, err_msg=k)
     assert int(state.advances) > 0
 
 
@@ -411,3 +413,162 @@ def test_jittered_demonstrator_log_prob_is_a_normalised_density_matching_its_sam
     near = np.abs(np.asarray(acts[:, 1]) - 0.3) < 2 * jitter
     expect = (1 - eps) * 0.9545 + eps * (4 * jitter / 1.0)
     assert abs(near.mean() - expect) < 0.01
+
+
+# --- the authors' code as options (../shared/spec/authors-code.md) -----------------------------------
+def test_doubling_schedule_with_free_first_window_and_running_mean_bar_by_hand():
+    """beta_k = 0.1 (2^k - 1): 0 -> 0.1 -> 0.3 -> 0.7 -> 1. The first window passes though it scores -1; a
+    later one must reach max(0, the mean of all earlier windows, passed or failed)."""
+    cfg = TemporalConfig(window=1, alpha=0.1, beta_update="double", free_first_window=True,
+                         pass_bar="running_mean")
+    scores = [-1.0, 0.0, -0.5, 0.2, 0.1, 0.3, 5.0]
+    # running mean of the earlier windows before each: -, -1, -0.5, -0.5, -0.325, -0.24, -0.15
+    # bar = max(0, that): 0 (free), 0, 0, 0, 0, 0, 0 -> passes: free, 0, no, 0.2, 0.1, 0.3 (beta 1), 5 (at 1)
+    _, betas = _run_schedule(cfg, np.array(scores, np.float32))
+    np.testing.assert_allclose(betas, [0.1, 0.3, 0.3, 0.7, 1.0, 1.0, 1.0], atol=1e-6)
+    # The bar is the running mean once that is above the threshold: window means 2, 1 (fails: bar 2), 1.6 (bar 1.5)
+    cfg = TemporalConfig(window=1, alpha=0.1, beta_update="double", pass_bar="running_mean")
+    s, betas = _run_schedule(cfg, np.array([2.0, 1.0, 1.6], np.float32))
+    np.testing.assert_allclose(betas, [0.1, 0.1, 0.3], atol=1e-6)
+    assert int(s.windows) == 3 and float(s.windows_total) == pytest.approx(4.6)
+    # Without the free first window a failing first window holds beta at 0, as the appendix does.
+    _, betas = _run_schedule(TemporalConfig(window=1, beta_update="double"), np.array([-1.0, 0.0], np.float32))
+    np.testing.assert_allclose(betas, [0.0, 0.1], atol=1e-6)
+
+
+def test_w_r_held_fixed_when_adaptation_is_off():
+    cfg = TemporalConfig(w_r_init=1e-3, w_r_adapt=False)
+    returns = np.array([0, 1, 0, 0, 2], np.float32)
+    s, _ = _run_schedule(cfg, np.zeros_like(returns), returns)
+    assert float(s.w_r) == pytest.approx(1e-3)
+
+
+def test_per_step_noise_replaces_the_whole_action_and_constant_q_is_the_authors():
+    from envs.pyflags.rules import behaviour_log_prob_per_step, constant_log_q, noisy_action
+
+    n, eps = 20_000, 0.2
+    rule = jnp.broadcast_to(jnp.array([0.4, 1.0, 0.0]), (n, 3))
+    keys = jax.random.split(jax.random.PRNGKey(5), 2)
+    act, logq = noisy_action(rule, jax.random.uniform(keys[0], (n, 3)), jax.random.uniform(keys[1], (n, 3)), eps,
+                             per_step=True)
+    act, logq = np.asarray(act), np.asarray(logq)
+    kept = np.all(act[:, :2] == np.asarray(rule)[:, :2], axis=1)
+    changed = act[:, :2] != np.asarray(rule)[:, :2]
+    assert np.all(changed[~kept])  # replaced: both continuous dims at once, never one alone
+    assert abs((~kept).mean() - eps) < 5 * np.sqrt(eps * (1 - eps) / n)
+    assert np.all(act[kept, 2] == 0.0)  # the kept fire is the rule's
+    # The density form: log(1 - eps) at the rule action, log(eps x 1/2 x 1/2 x 1/2) for a uniform one
+    np.testing.assert_allclose(logq[kept], np.log(0.8), rtol=1e-6)
+    np.testing.assert_allclose(logq[~kept], np.log(0.2 * 0.5 * 0.5), rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(behaviour_log_prob_per_step(rule, jnp.asarray(act), eps)), logq)
+    # The authors' constants: q = 0.8^3 = 0.512 (neglogp 0.669) and (0.2 x 0.5)^3 = 0.001 (neglogp 6.908)
+    cq = np.asarray(constant_log_q(rule, jnp.asarray(act), eps))
+    np.testing.assert_allclose(-cq[kept], 0.669, atol=1e-3)
+    np.testing.assert_allclose(-cq[~kept], 6.908, atol=1e-3)
+
+
+def test_constant_q_reaches_the_stored_behaviour_log_prob_of_a_rollout():
+    trainer = _trainer("temporal", demo_noise=0.2, demo_jitter=0.0, demo_noise_mode="per_step", demo_q="constant")
+    state = trainer.init(jax.random.PRNGKey(4))
+    tr = jax.device_get(_rollout(trainer, state, jax.random.PRNGKey(9)))
+    assert np.all(tr["demo"] == 1.0)
+    values = np.unique(np.round(tr["log_prob"], 4))
+    np.testing.assert_allclose(values, [3 * np.log(0.1), 3 * np.log(0.8)], atol=1e-4)
+    # the stored rule action is the clean one: where the demonstrator kept it, it equals the taken action
+    kept = np.isclose(tr["log_prob"], 3 * np.log(0.8), atol=1e-4)
+    np.testing.assert_array_equal(tr["action"][kept], tr["rule"][kept])
+
+
+def test_authors_z_puts_the_mask_inside_the_clip_by_hand():
+    params, batch = _batch(np.random.default_rng(7), 64, 0.5)
+    with jax.enable_x64(True):
+        jp, jb = jax.tree.map(jnp.asarray, (params, batch))
+        _, m = temporal_loss(jp, _apply, jb, 0.3, 0.5, 0.005, jnp.float64(1e-3), True, True, 1.0, z_form="authors")
+    mm, ls, lg = params["means"], params["log_std"], params["logits"]
+    u, b = batch["action"][:, :2], batch["action"][:, 2:]
+    logp = np.sum(-0.5 * ((u - mm) / np.exp(ls)) ** 2 - ls - 0.5 * np.log(2 * np.pi), -1)
+    p = 1 / (1 + np.exp(-lg))
+    logp += np.sum(np.where(b > 0.5, np.log(p), np.log(1 - p)), -1)
+    adv = (batch["advantage"] - batch["advantage"].mean()) / (batch["advantage"].std() + 1e-8)
+    r, d = np.exp(logp - batch["log_prob"]), batch["demo"]
+    term = np.maximum(-adv * r, -adv * np.clip(r, 0.7, 1.3))
+    z = np.sum(np.maximum(d * r, np.clip(d * r, 0.7, 1.3)))
+    assert z >= 0.7 * np.sum(1 - d)  # every RL step adds 0.7
+    np.testing.assert_allclose(float(m["is_loss"]), np.sum(d * term) / z + 1e-3 * np.log(z), rtol=1e-10)
+    np.testing.assert_allclose(float(m["pg_loss"]), np.sum((1 - d) * term) / len(d), rtol=1e-10)
+
+
+def test_reward_scale_multiplies_the_env_reward_and_not_the_bootstrap():
+    trainer = _trainer("temporal", reward_scale=100.0)
+    tr = {"reward": jnp.array([1.0, 0.5, -1.0]), "env_reward": jnp.array([1.0, 0.0, -1.0])}
+    out, _ = trainer.algorithm.relabel(None, tr, None, None)
+    np.testing.assert_allclose(np.asarray(out["reward"]), [100.0, 0.5, -100.0])
+    assert _trainer("temporal").algorithm.relabel is None
+
+
+# --- imitation objectives on demonstrator steps -----------------------------------------------------
+def _imitation_batch(rng, n=64):
+    params, batch = _batch(rng, n, 0.5)
+    batch["bc_action"] = np.concatenate([rng.normal(size=(n, 2)) * 0.3, (rng.random((n, 1)) < 0.2)], -1)
+    return params, batch
+
+
+def _numpy_logp(params, action):
+    m, ls, lg = params["means"], params["log_std"], params["logits"]
+    logp = np.sum(-0.5 * ((action[:, :2] - m) / np.exp(ls)) ** 2 - ls - 0.5 * np.log(2 * np.pi), -1)
+    p = 1 / (1 + np.exp(-lg))
+    return logp + np.sum(np.where(action[:, 2:] > 0.5, np.log(p), np.log(1 - p)), -1)
+
+
+@pytest.mark.parametrize("kind", ["sil", "awr", "dapg"])
+def test_imitation_objectives_equal_numpy_on_a_hand_built_batch(kind):
+    params, batch = _imitation_batch(np.random.default_rng(11))
+    beta = 0.3
+    with jax.enable_x64(True):
+        jp, jb = jax.tree.map(jnp.asarray, (params, batch))
+        _, m = temporal_loss(jp, _apply, jb, 0.3, 0.5, 0.005, jnp.float64(1e-3), True, True, demo_loss=kind,
+                             imitation_coef=0.7, beta=beta, awr_temperature=0.5, awr_max_weight=3.0)
+    logp = _numpy_logp(params, batch["bc_action"])
+    adv = (batch["advantage"] - batch["advantage"].mean()) / (batch["advantage"].std() + 1e-8)
+    d = batch["demo"]
+    weight = {"sil": (adv > 0).astype(float), "awr": np.minimum(np.exp(adv / 0.5), 3.0),
+              "dapg": np.full_like(adv, 1.0 - beta)}[kind]
+    expect = -0.7 * np.sum(d * weight * logp) / d.sum()
+    np.testing.assert_allclose(float(m["imitation_loss"]), expect, rtol=1e-10)
+
+
+@pytest.mark.parametrize("kind", ["is", "sil", "awr", "dapg"])
+def test_demonstrator_step_gradient_does_not_vanish_when_the_policy_has_drifted(kind):
+    """At log rho = -20 on every demonstrator step the IS term's gradient on the policy means is nil (it is
+    proportional to rho); every imitation objective's is not. All advantages positive, so SIL keeps them."""
+    params, batch = _imitation_batch(np.random.default_rng(12))
+    batch["demo"][:] = 1.0
+    batch["advantage"] = np.abs(batch["advantage"]) + 0.1
+    batch["log_prob"] = _numpy_logp(params, batch["action"]) + 20.0  # rho = e^-20
+    jp, jb = jax.tree.map(lambda x: jnp.asarray(x, jnp.float32), (params, batch))
+    loss = lambda p: temporal_loss(p, _apply, jb, 0.3, 0.5, 0.0, jnp.float32(1e-3), True, False, demo_loss=kind,
+                                   imitation_coef=0.1, beta=0.5)[0]
+    g = np.abs(np.asarray(jax.grad(loss)(jp)["means"])).max()
+    if kind == "is":
+        assert g < 1e-8
+    else:
+        assert g > 1e-4, g
+
+
+def test_imitation_moves_the_policy_toward_the_rule_player_in_a_short_run():
+    """End to end at beta = 0: with advantage-filtered BC on the rule action the policy's mean action gets
+    closer to the rule player's over 40 iterations; the appendix's IS term alone does not (measured: 0.40 ->
+    0.17 against 0.41 -> 0.46, env units)."""
+    def run(**temporal):
+        raw = {**TINY, "method": "temporal", "env": {**TINY["env"], "horizon": 64},
+               "ppo": {**TINY["ppo"], "total_steps": 192 * 40, "learning_rate": 1e-3, "update_epochs": 2},
+               "temporal": {"alpha": 0.1, "window": 10_000, **temporal}, "run": {"chunk_iterations": 40}}
+        trainer = make_train(config_from_dict(raw))
+        _, metrics = jax.jit(trainer.chunk)(trainer.init(jax.random.PRNGKey(0)))
+        d = np.asarray(metrics["rule_distance"])
+        return d[:5].mean(), d[-5:].mean()
+
+    first, last = run(demo_loss="sil", imitation_coef=1.0, bc_target="rule")
+    assert last < 0.8 * first, (first, last)
+    _, is_last = run()  # the same seed, start and budget
+    assert last < 0.8 * is_last, (last, is_last)

@@ -12,7 +12,7 @@ network:
   activation: tanh
   shared: true
 ppo:
-  total_steps: 6_000_000
+  total_steps: 4_000_000
   num_envs: 16
   unroll_length: 256
   num_minibatches: 4

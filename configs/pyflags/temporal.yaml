@@ -1,4 +1,5 @@
-# Temporal phasing V1 ("random step") on PyFlags, the paper's setting.
+# Temporal phasing V1 ("random step") on PyFlags, the paper's setting: the appendix's V1 (at paper scale the
+# presets stay appendix-faithful; the imitation term of the CPU presets was piloted at CPU scale only).
 # Values from Table A.1 (temporal phasing PPO hyperparameters, PyFlags row): network (512, 512) tanh shared by actor and critic, gamma 0.99,
 # lambda 0.94, lr 0.00003, clipping 0.3, ent_coef 0.005, batch_size 20480 (num_envs x unroll_length =
 # 32 x 640), alpha 0.1. Appendix A.2: beta += alpha when the last 50 episodes scored >= 0, else re-train.

@@ -5,7 +5,8 @@
 #   network.hidden (512, 512) -> (128, 128)
 #   ppo.num_envs x unroll_length 32 x 640 -> 16 x 256 (batch 4096 instead of 20480), num_minibatches 8 -> 4
 #   ppo.learning_rate 0.00003 -> 0.0003 (5x smaller batches and ~100x fewer steps than the paper)
-#   ppo.total_steps -> 6,000,000 per seed (about 5,900 episodes; the paper trains 30,000 of 20,480 steps)
+#   ppo.total_steps -> 4,000,000 per seed (about 3,900 episodes; the paper trains 30,000 of 20,480 steps; 6M
+#     before 2026-12-17: 4M lets the eight methods of the reproduction, 4 seeds each, fit 90 minutes)
 #   run.seeds 1 -> 4
 # Unchanged: gamma 0.99, lambda 0.94, clipping 0.3, ent_coef 0.005, alpha 0.1, window 50 episodes,
 # threshold 0, beta_0 0, demonstrator noise 0.2, w_r 1e-3 in [1e-6, 1e-2], red = the same noisy rule player.
@@ -19,7 +20,7 @@ network:
   activation: tanh
   shared: true
 ppo:
-  total_steps: 6_000_000
+  total_steps: 4_000_000
   num_envs: 16
   unroll_length: 256
   num_minibatches: 4

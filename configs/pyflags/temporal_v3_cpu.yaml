@@ -5,7 +5,8 @@
 #   network.hidden (512, 512) -> (128, 128)
 #   ppo.num_envs x unroll_length 32 x 640 -> 16 x 256 (batch 4096 instead of 20480), num_minibatches 8 -> 4
 #   ppo.learning_rate 0.00003 -> 0.0003 (5x smaller batches and ~100x fewer steps than the paper)
-#   ppo.total_steps -> 6,000,000 per seed (about 5,900 episodes; the paper trains 30,000 of 20,480 steps)
+#   ppo.total_steps -> 4,000,000 per seed (about 3,900 episodes; the paper trains 30,000 of 20,480 steps; 6M
+#     before 2026-12-17: 4M lets the eight methods of the reproduction, 4 seeds each, fit 90 minutes)
 #   run.seeds 1 -> 4
 # Unchanged: gamma 0.99, lambda 0.94, clipping 0.3, ent_coef 0.005, alpha 0.1, window 50 episodes,
 # threshold 0, beta_0 0, demonstrator noise 0.2, w_r 1e-3 in [1e-6, 1e-2], red = the same noisy rule player.
@@ -19,7 +20,7 @@ network:
   activation: tanh
   shared: true
 ppo:
-  total_steps: 6_000_000
+  total_steps: 4_000_000
   num_envs: 16
   unroll_length: 256
   num_minibatches: 4
@@ -45,6 +46,13 @@ temporal:
   w_r_min: 0.000001
   w_r_max: 0.01
   log_z: maximise          # - w_r log Z in the loss (guided policy search); the spec writes + (docs/temporal_phasing.md)
+  # Departure from the appendix (docs/temporal_phasing.md, "Imitation that does not vanish"; pilots in
+  # docs/results.md): + 2 x advantage-filtered BC of the rule action on every step. temporal_appendix_cpu.yaml
+  # is the same preset without it.
+  demo_loss: sil
+  imitation_coef: 2.0
+  bc_target: rule
+  imitation_steps: all
 run:
   seed: 0
   seeds: 4

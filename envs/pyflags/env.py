@@ -93,10 +93,12 @@ class PyFlags(Env):
             return action
         return rules.rule_action(game, arena, tank=1)
 
-    def demonstrator(self, state: State, key: jax.Array, eps: float = 0.2, jitter: float = 0.0
-                     ) -> tuple[jax.Array, jax.Array]:
-        """Blue's stochastic rule-player action and its behaviour log-probability (see `rules.noisy_action`)."""
-        return rules.demonstrator_action(state.pipeline_state, self.arena(), key, eps, tank=0, jitter=jitter)
+    def demonstrator(self, state: State, key: jax.Array, eps: float = 0.2, jitter: float = 0.0,
+                     per_step: bool = False) -> tuple[jax.Array, jax.Array]:
+        """Blue's stochastic rule-player action and its behaviour log-probability (see `rules.noisy_action`;
+        `per_step`: one noise draw for the whole action, as in the authors' code)."""
+        return rules.demonstrator_action(state.pipeline_state, self.arena(), key, eps, tank=0, jitter=jitter,
+                                         per_step=per_step)
 
     def rule_action(self, state: State) -> jax.Array:
         """Blue's deterministic rule-player action."""

@@ -5,7 +5,9 @@ dimension by a uniform value with probability eps, which gives it a behaviour lo
 importance sampling (docs/pyflags.md, "The rule player"). With `jitter` > 0 the kept continuous values
 also get Gaussian noise of that standard deviation, so that the behaviour distribution has a density
 everywhere (a mixture (1 - eps) N(rule, jitter^2) + eps U(low, high)) instead of a point mass at the rule
-value; `jitter` = 0 is the plain eps-noisy player.
+value; `jitter` = 0 is the plain eps-noisy player. `per_step` draws the noise once for the whole action
+(with probability eps every dimension is uniform), as the authors' released code does; the default draws
+it per dimension, as the appendix describes.
 """
 
 from __future__ import annotations
@@ -45,18 +47,23 @@ def rule_action(game: GameState, arena: Arena, tank: int) -> jax.Array:
 
 
 def noisy_action(rule: jax.Array, mask_u: jax.Array, value_u: jax.Array, eps: float, jitter: float = 0.0,
-                 normal: jax.Array | None = None) -> tuple[jax.Array, jax.Array]:
+                 normal: jax.Array | None = None, per_step: bool = False) -> tuple[jax.Array, jax.Array]:
     """Replace each dimension of `rule` (..., 3) by a uniform value where mask_u < eps.
 
     mask_u, value_u: uniforms in [0, 1) of the same shape; with jitter > 0, `normal` (standard normals of
-    the same shape) moves the kept continuous values by jitter x normal. Returns (action, log-prob (...)).
+    the same shape) moves the kept continuous values by jitter x normal. `per_step`: the first mask value
+    decides for all three dimensions. Returns (action, log-prob (...)).
     """
+    if per_step:
+        mask_u = jnp.broadcast_to(mask_u[..., :1], mask_u.shape)
     low = jnp.asarray(ACTION_LOW, rule.dtype)
     high = jnp.asarray(ACTION_HIGH, rule.dtype)
     replacement = low + (high - low) * value_u
     replacement = replacement.at[..., 2].set((value_u[..., 2] >= 0.5).astype(rule.dtype))
     kept = rule if jitter <= 0.0 else rule.at[..., :2].add(jitter * normal[..., :2])
     action = jnp.where(mask_u < eps, replacement, kept)
+    if per_step:
+        return action, behaviour_log_prob_per_step(rule, action, eps, jitter)
     return action, behaviour_log_prob(rule, action, eps, jitter)
 
 
@@ -83,8 +90,38 @@ def behaviour_log_prob(rule: jax.Array, action: jax.Array, eps: float, jitter: f
     return jnp.sum(cont, axis=-1) + fire
 
 
+def behaviour_log_prob_per_step(rule: jax.Array, action: jax.Array, eps: float, jitter: float = 0.0) -> jax.Array:
+    """log q(action) of the player whose whole action is uniform with probability eps (one draw per step).
+
+    jitter > 0: the density log((1 - eps) N(cont; rule, jitter^2) [fire = rule] + eps U(cont) / 2).
+    jitter = 0, as `behaviour_log_prob` does per dimension: log(1 - eps) (the point mass's probability) where
+    the action is the rule's, else the uniform's density log(eps / 2 / width), width = 2 x 1 (angular, linear).
+    """
+    width = 2.0  # the continuous box's volume: [-1, 1] x [0, 1]
+    a, r = action[..., :2], rule[..., :2]
+    low, high = jnp.asarray(ACTION_LOW[:2], rule.dtype), jnp.asarray(ACTION_HIGH[:2], rule.dtype)
+    inside = jnp.all((a >= low) & (a <= high), axis=-1)
+    uniform = jnp.where(inside, eps / width * 0.5, 0.0)
+    same_fire = (action[..., 2] >= 0.5) == (rule[..., 2] >= 0.5)
+    if jitter <= 0.0:
+        is_rule = jnp.all(a == r, axis=-1) & same_fire
+        return jnp.where(is_rule, jnp.log1p(-eps), jnp.log(uniform))
+    z = (a - r) / jitter
+    gauss = jnp.prod(jnp.exp(-0.5 * z * z) / (jitter * jnp.sqrt(2.0 * jnp.pi)), axis=-1)
+    return jnp.log((1.0 - eps) * gauss * same_fire + uniform)
+
+
+def constant_log_q(rule: jax.Array, action: jax.Array, eps: float) -> jax.Array:
+    """The authors' stored behaviour log-probability (a constant, not a density): 3 log(1 - eps) for the rule
+    action, 3 log(eps / 2) for a uniform one (eps = 0.2: q = 0.512 and 0.001). For the per-step player
+    with no jitter, whose action is either the rule's exactly or uniform in every dimension."""
+    is_rule = jnp.all(action[..., :2] == rule[..., :2], axis=-1)
+    return jnp.where(is_rule, 3.0 * jnp.log1p(-eps), 3.0 * jnp.log(eps / 2.0))
+
+
 def demonstrator_action(
-    game: GameState, arena: Arena, key: jax.Array, eps: float, tank: int = 0, jitter: float = 0.0
+    game: GameState, arena: Arena, key: jax.Array, eps: float, tank: int = 0, jitter: float = 0.0,
+    per_step: bool = False,
 ) -> tuple[jax.Array, jax.Array]:
     """The stochastic demonstrator: rule action of `tank` with eps noise (and jitter), and its log-prob."""
     k_mask, k_value = jax.random.split(key)
@@ -92,4 +129,4 @@ def demonstrator_action(
     mask_u = jax.random.uniform(k_mask, (3,), dtype=rule.dtype)
     value_u = jax.random.uniform(k_value, (3,), dtype=rule.dtype)
     normal = None if jitter <= 0.0 else jax.random.normal(jax.random.fold_in(key, 3), (3,), dtype=rule.dtype)
-    return noisy_action(rule, mask_u, value_u, eps, jitter, normal)
+    return noisy_action(rule, mask_u, value_u, eps, jitter, normal, per_step)

@@ -13,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
+from envs.pyflags.rules import constant_log_q
 from jaxphase import distributions
 from jaxphase.algorithm import Algorithm
 from jaxphase.config import LOG_Z_SIGN, TrainConfig
@@ -37,7 +38,10 @@ def log_half_width(spec: ActionSpec) -> float:
 def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: ActionSpec) -> Algorithm:
     t, p = cfg.temporal, cfg.ppo
     jacobian = log_half_width(spec)
-    demonstrator = jax.vmap(lambda s, k: raw_env.demonstrator(s, k, t.demo_noise, t.demo_jitter))
+    demonstrator = jax.vmap(lambda s, k: raw_env.demonstrator(s, k, t.demo_noise, t.demo_jitter,
+                                                              t.demo_noise_mode == "per_step"))
+    rule_action = jax.vmap(raw_env.rule_action)
+    half_width = tuple(0.5 * (h - l) for l, h in zip(spec.low, spec.high))
 
     def init_schedule(key: jax.Array) -> TemporalState:
         return TemporalState(phase.init_phase(t, p.num_envs), jnp.zeros((p.num_envs,), bool))
@@ -49,6 +53,9 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
         action = distributions.sample(key, means, log_std, logits)
         log_prob = distributions.log_prob(action, means, log_std, logits)
         demo_action, log_q = demonstrator(env_state, jax.random.split(jax.random.fold_in(key, 3), p.num_envs))
+        rule = rule_action(env_state)
+        if t.demo_q == "constant":  # the authors' stored constants, in the policy's own (unit) space
+            log_q = constant_log_q(rule, demo_action, t.demo_noise) - jacobian
         beta = phase.beta(schedule.phase, t)
         rl = rl_control(t.mixing, beta, env_state.info["steps"], schedule.control, jax.random.fold_in(key, 4),
                         t.block_steps, cfg.env.horizon)
@@ -56,14 +63,26 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
         env_action = jnp.where(col, distributions.to_env(action, spec), demo_action)
         stored = jnp.where(col, action, distributions.from_env(demo_action, spec))
         behaviour_log_prob = jnp.where(rl, log_prob, log_q + jacobian)
-        extras = {"demo": 1.0 - rl.astype(action.dtype)}
+        rule_stored = distributions.from_env(rule, spec)
+        extras = {"demo": 1.0 - rl.astype(action.dtype), "rule": rule_stored}
+        if t.bc_target == "rule":
+            extras["bc_action"] = rule_stored
         return stored, env_action, behaviour_log_prob, extras, schedule.replace(control=rl)
 
     def loss(params, net, mb, schedule: TemporalState):
         value, metrics = temporal_loss(params, net, mb, p.clip_eps, p.vf_coef, p.ent_coef, schedule.phase.w_r,
                                        t.importance_sampling, p.normalize_advantage,
-                                       LOG_Z_SIGN[t.log_z])
+                                       LOG_Z_SIGN[t.log_z], z_form=t.z_form, demo_loss=t.demo_loss,
+                                       imitation_coef=t.imitation_coef, beta=phase.beta(schedule.phase, t),
+                                       awr_temperature=t.awr_temperature, awr_max_weight=t.awr_max_weight,
+                                       imitation_log_std=t.imitation_log_std,
+                                       imitation_steps=t.imitation_steps, half_width=half_width)
         return value, {**metrics, "rl_fraction": 1.0 - mb["demo"].mean()}
+
+    def scale_reward(schedule, tr, model, key):
+        """The authors' +-100 per capture: the env's reward times reward_scale (the bootstrap of time-outs,
+        already in the value's units, is left as it is)."""
+        return {**tr, "reward": tr["reward"] + (t.reward_scale - 1.0) * tr["env_reward"]}, {}
 
     def update_schedule(schedule: TemporalState, finished: dict):
         new = phase.update_phase(schedule.phase, finished["done"], finished["score"], finished["return"], t)
@@ -72,5 +91,6 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
                    "phase_episodes": new.episodes.astype(jnp.float32)}
         return schedule.replace(phase=new), metrics
 
+    data_keys = ("demo", "rule") + (("bc_action",) if t.bc_target == "rule" else ())
     return Algorithm(init_schedule=init_schedule, behaviour=behaviour, loss=loss, update_schedule=update_schedule,
-                     data_keys=("demo",))
+                     data_keys=data_keys, relabel=scale_reward if t.reward_scale != 1.0 else None)

@@ -4,8 +4,10 @@ Each schedule is one small function `f(state, score, fresh, config) -> state`, a
 episode in order (time, then env); `fresh` is False for an episode that began before the latest advance
 of beta (played partly at the old beta), which the dynamic step leaves out of its window. Adding a
 schedule = writing such a function and naming it in `SCHEDULES`. Beta is kept as an integer number of
-advances, so that alpha x advances reaches exactly 1. The adaptive IS-regulariser weight w_r follows each
-env's episode returns in the same pass.
+advances, so that alpha x advances reaches exactly 1 (`beta_update: double`, the authors' beta <- 2 beta +
+alpha, gives beta_k = (beta_0 + alpha) 2^k - alpha: 0, 0.1, 0.3, 0.7, 1). The adaptive IS-regulariser weight
+w_r follows each env's episode returns in the same pass (`w_r_adapt: false` holds it at w_r_init, as the
+authors' graph does).
 """
 
 from __future__ import annotations
@@ -29,6 +31,8 @@ class PhaseState:
     w_r: jax.Array  # () IS regulariser weight
     last_return: jax.Array  # (num_envs,) return of each env's previous episode (NaN before its first)
     started_at: jax.Array  # (num_envs,) int32: `advances` when each env's running episode began
+    windows: jax.Array  # () int32 windows closed so far (dynamic step)
+    windows_total: jax.Array  # () sum of their scores (the running-mean bar's numerator)
 
 
 def init_phase(cfg: TemporalConfig, num_envs: int) -> PhaseState:
@@ -36,12 +40,18 @@ def init_phase(cfg: TemporalConfig, num_envs: int) -> PhaseState:
     return PhaseState(advances=jnp.zeros((), jnp.int32), window_sum=jnp.zeros((), f),
                       window_count=jnp.zeros((), jnp.int32), window_score=jnp.full((), jnp.nan, f),
                       episodes=jnp.zeros((), jnp.int32), w_r=jnp.asarray(cfg.w_r_init, f),
-                      last_return=jnp.full((num_envs,), jnp.nan, f), started_at=jnp.zeros((num_envs,), jnp.int32))
+                      last_return=jnp.full((num_envs,), jnp.nan, f), started_at=jnp.zeros((num_envs,), jnp.int32),
+                      windows=jnp.zeros((), jnp.int32), windows_total=jnp.zeros((), f))
 
 
 def beta(state: PhaseState, cfg: TemporalConfig) -> jax.Array:
-    """The RL share: beta_init + alpha x advances, capped at 1 (snapped to 1 within float rounding)."""
-    b = cfg.beta_init + cfg.alpha * state.advances.astype(jnp.float32)
+    """The RL share after `advances` passes, capped at 1 (snapped to 1 within float rounding):
+    beta_init + alpha k ("add") or (beta_init + alpha) 2^k - alpha ("double")."""
+    k = state.advances.astype(jnp.float32)
+    if cfg.beta_update == "double":
+        b = (cfg.beta_init + cfg.alpha) * jnp.exp2(k) - cfg.alpha
+    else:
+        b = cfg.beta_init + cfg.alpha * k
     return jnp.where(b >= 1.0 - 1e-6, 1.0, b)
 
 
@@ -60,11 +70,25 @@ def _window(state: PhaseState, score: jax.Array, counted: jax.Array, cfg: Tempor
     return state, full, mean
 
 
+def pass_bar(state: PhaseState, cfg: TemporalConfig) -> jax.Array:
+    """The score a closing window must reach: the threshold, or ("running_mean") the larger of the threshold
+    and the mean of all earlier windows' scores, passed or failed (the threshold alone before any)."""
+    if cfg.pass_bar == "running_mean":
+        earlier = state.windows_total / jnp.maximum(state.windows, 1).astype(state.windows_total.dtype)
+        return jnp.where(state.windows > 0, jnp.maximum(cfg.threshold, earlier), cfg.threshold)
+    return jnp.asarray(cfg.threshold, state.windows_total.dtype)
+
+
 def dynamic_step(state: PhaseState, score: jax.Array, fresh: jax.Array, cfg: TemporalConfig) -> PhaseState:
-    """After every `window` fresh episodes: advance if their mean score >= threshold, else stay (re-train)."""
+    """After every `window` fresh episodes: advance if their mean score reaches the bar, else stay
+    (re-train); with `free_first_window` the first window advances whatever its score."""
+    bar = pass_bar(state, cfg)
     state, full, mean = _window(state, score, fresh, cfg)
-    advance = full & (mean >= cfg.threshold) & ~_at_one(state, cfg)
-    return state.replace(advances=state.advances + advance.astype(jnp.int32))
+    passed = (mean >= bar) | (cfg.free_first_window & (state.windows == 0))
+    advance = full & passed & ~_at_one(state, cfg)
+    return state.replace(advances=state.advances + advance.astype(jnp.int32),
+                         windows=state.windows + full.astype(jnp.int32),
+                         windows_total=state.windows_total + jnp.where(full, mean, 0.0))
 
 
 def fixed_step(state: PhaseState, score: jax.Array, fresh: jax.Array, cfg: TemporalConfig) -> PhaseState:
@@ -88,6 +112,8 @@ def adapt_w_r(state: PhaseState, env: jax.Array, ret: jax.Array, cfg: TemporalCo
     improved = ret > previous
     w_r = jnp.where(improved, state.w_r / 10.0, state.w_r * 10.0)
     w_r = jnp.where(jnp.isnan(previous), state.w_r, jnp.clip(w_r, cfg.w_r_min, cfg.w_r_max))
+    if not cfg.w_r_adapt:
+        w_r = state.w_r
     return state.replace(w_r=w_r, last_return=state.last_return.at[env].set(ret))
 
 

@@ -1,0 +1,55 @@
+"""Imitation objectives on demonstrator steps whose gradient does not vanish when the policy drifts.
+
+The appendix's IS term weighs a demonstrator step's policy gradient by rho = pi / q, so once the policy has
+moved off the demonstrator's actions (log rho = -18 in the long CPU run, docs/results.md) those steps stop
+teaching it anything. Each objective here is a weighted negative log-likelihood of the demonstrator's
+actions, whose gradient is the weight times grad log pi, whatever rho is:
+
+- `sil_loss`: advantage-filtered behaviour cloning, weight 1[A > 0] (self-imitation learning, Oh et al. 2018);
+- `awr_loss`: advantage-weighted regression, weight min(exp(A / tau), w_max) (Peng et al. 2019);
+- `bc_loss`: plain behaviour cloning, weight 1 (DAPG's term, Rajeswaran et al. 2018; the caller decays it).
+
+All take per-step arrays: `logp` the policy's log-probability of the imitated action, `adv` the
+(normalised) advantages, `demo` 1 on the steps the term covers (the demonstrator's, or every step with
+`temporal.imitation_steps: all`); they average over those steps (0 without any).
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+
+def _mean_over_demo(weighted_logp: jax.Array, demo: jax.Array) -> jax.Array:
+    return -jnp.sum(demo * weighted_logp) / jnp.maximum(demo.sum(), 1.0)
+
+
+def sil_loss(logp: jax.Array, adv: jax.Array, demo: jax.Array) -> jax.Array:
+    """-mean over demonstrator steps of 1[A > 0] log pi(a|s)."""
+    return _mean_over_demo((adv > 0).astype(logp.dtype) * logp, demo)
+
+
+def awr_loss(logp: jax.Array, adv: jax.Array, demo: jax.Array, temperature: float, max_weight: float) -> jax.Array:
+    """-mean over demonstrator steps of min(exp(A / tau), w_max) log pi(a|s); the weights carry no gradient."""
+    weight = jax.lax.stop_gradient(jnp.minimum(jnp.exp(adv / temperature), max_weight))
+    return _mean_over_demo(weight * logp, demo)
+
+
+def bc_loss(logp: jax.Array, demo: jax.Array) -> jax.Array:
+    """-mean over demonstrator steps of log pi(a|s)."""
+    return _mean_over_demo(logp, demo)
+
+
+def imitation_loss(kind: str, logp: jax.Array, adv: jax.Array, demo: jax.Array, beta: jax.Array,
+                   temperature: float = 1.0, max_weight: float = 20.0) -> jax.Array:
+    """The `temporal.demo_loss` term before its coefficient (0 for "is", which has none); "dapg" decays
+    with the phase: (1 - beta) x BC, so the demonstrator's pull fades as the policy takes over."""
+    if kind == "is":
+        return jnp.zeros((), logp.dtype)
+    if kind == "sil":
+        return sil_loss(logp, adv, demo)
+    if kind == "awr":
+        return awr_loss(logp, adv, demo, temperature, max_weight)
+    if kind == "dapg":
+        return (1.0 - beta) * bc_loss(logp, demo)
+    raise ValueError(f"temporal.demo_loss={kind!r}: allowed is, sil, awr, dapg")
