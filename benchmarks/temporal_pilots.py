@@ -48,6 +48,8 @@ GROUPS: dict[str, dict[str, list[str]]] = {
                                "temporal.imitation_steps=all"],
         "all-steps coef 2": ["temporal.demo_loss=sil", "temporal.imitation_coef=2.0", "temporal.bc_target=rule",
                              "temporal.imitation_steps=all"],
+        "all-steps bc coef 2": ["temporal.demo_loss=bc", "temporal.imitation_coef=2.0", "temporal.bc_target=rule",
+                                "temporal.imitation_steps=all"],
         "all-steps coef 2 ent 0.001": ["temporal.demo_loss=sil", "temporal.imitation_coef=2.0",
                                        "temporal.bc_target=rule", "temporal.imitation_steps=all", "ppo.ent_coef=0.001"],
     },

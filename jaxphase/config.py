@@ -30,7 +30,7 @@ DEMO_NOISE_MODES = ("per_dim", "per_step")  # eps noise drawn per action dimensi
 DEMO_QS = ("density", "constant")  # the stored behaviour probability: the noisy player's, or the authors' constants
 Z_FORMS = ("appendix", "authors")  # Z over demonstrator steps, or the mask inside the clip (+ L_RL / batch size)
 # temporal.demo_loss: the objective on demonstrator steps (jaxphase.temporal.imitation)
-DEMO_LOSSES = ("is", "sil", "awr", "dapg")
+DEMO_LOSSES = ("is", "sil", "awr", "dapg", "bc")
 BC_TARGETS = ("taken", "rule")  # imitate the action the noisy demonstrator took, or its clean rule action
 IMITATION_LOG_STDS = ("learned", "fixed")  # the imitation term trains the policy's log-std too, or not
 # which steps the imitation term covers: the demonstrator's, or every step (the RL policy's labelled with the
@@ -157,7 +157,8 @@ class TemporalConfig:
     minibatch), reward_scale (100: +-100 per capture), w_r_adapt false (w_r stays at w_r_init).
     demo_loss: the objective on demonstrator steps: "is" (the appendix's IS term alone) or the IS term plus
     an imitation term of weight imitation_coef on `bc_target` actions: "sil" (log-likelihood where A > 0),
-    "awr" (weighted by min(exp(A / awr_temperature), awr_max_weight)), "dapg" (all steps, weight x (1 - beta)); imitation_log_std "fixed" keeps the term off the log-std;
+    "awr" (weighted by min(exp(A / awr_temperature), awr_max_weight)), "dapg" (weight 1 - beta), "bc" (weight
+    1), each over the demonstrator's steps; imitation_log_std "fixed" keeps the term off the log-std;
     imitation_steps "all" applies it to the RL policy's steps too, labelled with the rule action (DAgger).
     log_z: the regulariser w_r log Z of the IS term is "maximise"d (the loss has - w_r log Z: guided policy
     search's objective, which keeps the policy's mass on the demonstrator's actions) or "minimise"d (the

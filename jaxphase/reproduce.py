@@ -49,7 +49,9 @@ SMOKE = ["env.horizon=64", "network.hidden=[16, 16]", "ppo.num_envs=4", "ppo.unr
 # demo (`make run`): the CPU presets, shorter; a few minutes on 2 cores, compilation included.
 DEMO = ["ppo.total_steps=1_200_000", "run.chunk_iterations=10", "run.checkpoint_every=4"]
 # The paper's end values (Figures A.2, A.3), for 20,480-step episodes: not comparable in size with shorter ones.
-PAPER = {"TP V1": 1.6, "TP V2": -1.3, "TP V3": -2.5, "TP no IS": -3.8, "TP fixed step": -3.1}
+# The paper's V1 (1.6) is the reference of every V1 row: ours, the appendix-faithful and the authors'-code one.
+PAPER = {"TP V1": 1.6, "TP V2": -1.3, "TP V3": -2.5, "TP V1 appendix": 1.6, "TP V1 authors": 1.6, "TP no IS": -3.8,
+         "TP fixed step": -3.1}
 
 
 def preset(method: str, scale: str) -> Path:
@@ -93,8 +95,15 @@ def policy_episode_scores(run: Path, cfg: TrainConfig, episodes: int, seed: int 
     return np.asarray(per_seed, dtype=float)
 
 
+def seed_standard_error(per_seed: list[float]) -> float:
+    """The standard error of the mean over seeds from the spread of the seeds' means (training variation)."""
+    v = np.asarray(per_seed, dtype=float)
+    return float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else math.nan
+
+
 def standard_error(scores: np.ndarray) -> float:
-    """The standard error of the mean over seeds of per-seed means: sqrt(sum_s var_s / n_s) / n_seeds."""
+    """The standard error of the mean over seeds of per-seed means from the episodes' spread alone
+    (evaluation noise, the seeds taken as given): sqrt(sum_s var_s / n_s) / n_seeds."""
     scores = np.asarray(scores, dtype=float)
     n = scores.shape[1]
     return float(np.sqrt(np.sum(scores.var(axis=1, ddof=1) / n)) / scores.shape[0]) if n > 1 else math.nan
@@ -109,7 +118,7 @@ def tail_mean(metrics: dict, key: str, fraction: float = 0.1) -> list[float]:
         if not rows.any():
             out.append(math.nan)
             continue
-        v = metrics[key][rows]
+        v = metrics[key][rows][np.argsort(metrics["iteration"][rows], kind="stable")]
         out.append(float(v[-max(1, int(round(fraction * len(v)))):].mean()))
     return out
 
@@ -255,6 +264,7 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
             "final_beta": float(np.mean(betas)), "final_beta_per_seed": betas,
             "seeds_at_beta_1": int(sum(b >= 1.0 for b in betas)),
             "policy_score": float(np.mean(alone)), "policy_score_se": standard_error(alone_scores),
+            "policy_score_seed_se": seed_standard_error(alone),
             "policy_score_per_seed": alone,
             **{f"{k}_per_seed": v for k, v in imitation.items()},
             **{k: _nanmean(v) for k, v in imitation.items()},
@@ -285,7 +295,10 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
             "final_beta": "beta at the end of training, mean over seeds",
             "policy_score": "the final policy alone (beta = 1, sampled actions) over policy_eval_episodes_per_seed "
                             "episodes of the same protocol, mean over seeds",
-            "policy_score_se": "standard error of policy_score: sqrt(sum over seeds of var / episodes) / seeds",
+            "policy_score_se": "standard error of policy_score from the evaluation episodes (the seeds' policies "
+                               "taken as given): sqrt(sum over seeds of var / episodes) / seeds",
+            "policy_score_seed_se": "standard error of policy_score from the spread of the seeds' means "
+                                    "(std over seeds, ddof 1, / sqrt(seeds)): the training variation",
             "demo_log_rho": "mean log(pi / q) on demonstrator steps over the last 10% of the iterations that had "
                             "demonstrator steps",
             "rule_distance": "mean |policy mean action - rule action| (angular, linear; env units) over all steps of "

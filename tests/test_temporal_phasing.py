@@ -437,10 +437,11 @@ def test_doubling_schedule_with_free_first_window_and_running_mean_bar_by_hand()
 
 
 def test_w_r_held_fixed_when_adaptation_is_off():
-    cfg = TemporalConfig(w_r_init=1e-3, w_r_adapt=False)
-    returns = np.array([0, 1, 0, 0, 2], np.float32)
-    s, _ = _run_schedule(cfg, np.zeros_like(returns), returns)
+    returns = np.array([0, 1, 2, 3], np.float32)  # adapting, w_r would fall to 1e-6
+    s, _ = _run_schedule(TemporalConfig(w_r_init=1e-3, w_r_adapt=False), np.zeros_like(returns), returns)
     assert float(s.w_r) == pytest.approx(1e-3)
+    s, _ = _run_schedule(TemporalConfig(w_r_init=1e-3), np.zeros_like(returns), returns)
+    assert float(s.w_r) == pytest.approx(1e-6)
 
 
 def test_per_step_noise_replaces_the_whole_action_and_constant_q_is_the_authors():
@@ -520,24 +521,26 @@ def _numpy_logp(params, action):
     return logp + np.sum(np.where(action[:, 2:] > 0.5, np.log(p), np.log(1 - p)), -1)
 
 
-@pytest.mark.parametrize("kind", ["sil", "awr", "dapg"])
-def test_imitation_objectives_equal_numpy_on_a_hand_built_batch(kind):
+@pytest.mark.parametrize("steps", ["demo", "all"])
+@pytest.mark.parametrize("kind", ["sil", "awr", "dapg", "bc"])
+def test_imitation_objectives_equal_numpy_on_a_hand_built_batch(kind, steps):
     params, batch = _imitation_batch(np.random.default_rng(11))
     beta = 0.3
     with jax.enable_x64(True):
         jp, jb = jax.tree.map(jnp.asarray, (params, batch))
         _, m = temporal_loss(jp, _apply, jb, 0.3, 0.5, 0.005, jnp.float64(1e-3), True, True, demo_loss=kind,
-                             imitation_coef=0.7, beta=beta, awr_temperature=0.5, awr_max_weight=3.0)
+                             imitation_coef=0.7, beta=beta, awr_temperature=0.5, awr_max_weight=3.0,
+                             imitation_steps=steps)
     logp = _numpy_logp(params, batch["bc_action"])
     adv = (batch["advantage"] - batch["advantage"].mean()) / (batch["advantage"].std() + 1e-8)
-    d = batch["demo"]
+    d = batch["demo"] if steps == "demo" else np.ones_like(batch["demo"])
     weight = {"sil": (adv > 0).astype(float), "awr": np.minimum(np.exp(adv / 0.5), 3.0),
-              "dapg": np.full_like(adv, 1.0 - beta)}[kind]
+              "dapg": np.full_like(adv, 1.0 - beta), "bc": np.ones_like(adv)}[kind]
     expect = -0.7 * np.sum(d * weight * logp) / d.sum()
     np.testing.assert_allclose(float(m["imitation_loss"]), expect, rtol=1e-10)
 
 
-@pytest.mark.parametrize("kind", ["is", "sil", "awr", "dapg"])
+@pytest.mark.parametrize("kind", ["is", "sil", "awr", "dapg", "bc"])
 def test_demonstrator_step_gradient_does_not_vanish_when_the_policy_has_drifted(kind):
     """At log rho = -20 on every demonstrator step the IS term's gradient on the policy means is nil (it is
     proportional to rho); every imitation objective's is not. All advantages positive, so SIL keeps them."""

@@ -114,8 +114,10 @@ def behaviour_log_prob_per_step(rule: jax.Array, action: jax.Array, eps: float, 
 def constant_log_q(rule: jax.Array, action: jax.Array, eps: float) -> jax.Array:
     """The authors' stored behaviour log-probability (a constant, not a density): 3 log(1 - eps) for the rule
     action, 3 log(eps / 2) for a uniform one (eps = 0.2: q = 0.512 and 0.001). For the per-step player
-    with no jitter, whose action is either the rule's exactly or uniform in every dimension."""
-    is_rule = jnp.all(action[..., :2] == rule[..., :2], axis=-1)
+    with no jitter, whose action is either the rule's or uniform in every dimension (told apart within 1e-6,
+    so that a rule action computed by another call, possibly fused differently by XLA, still matches; a
+    uniform value lands that close with probability about 1e-6)."""
+    is_rule = jnp.all(jnp.abs(action[..., :2] - rule[..., :2]) <= 1e-6, axis=-1)
     return jnp.where(is_rule, 3.0 * jnp.log1p(-eps), 3.0 * jnp.log(eps / 2.0))
 
 

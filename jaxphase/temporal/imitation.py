@@ -7,7 +7,12 @@ actions, whose gradient is the weight times grad log pi, whatever rho is:
 
 - `sil_loss`: advantage-filtered behaviour cloning, weight 1[A > 0] (self-imitation learning, Oh et al. 2018);
 - `awr_loss`: advantage-weighted regression, weight min(exp(A / tau), w_max) (Peng et al. 2019);
-- `bc_loss`: plain behaviour cloning, weight 1 (DAPG's term, Rajeswaran et al. 2018; the caller decays it).
+- `bc_loss`: plain behaviour cloning, weight 1 (`demo_loss: bc`; DAPG's term, Rajeswaran et al. 2018, with
+  weight 1 - beta: `demo_loss: dapg`).
+
+The advantage is the one of the action *taken*. With `bc_target: rule` the imitated action is the rule's,
+which the demonstrator took on most of its steps but the RL policy did not take on its own: there the SIL
+and AWR weights select steps by the advantage of the policy's action, not of the label.
 
 All take per-step arrays: `logp` the policy's log-probability of the imitated action, `adv` the
 (normalised) advantages, `demo` 1 on the steps the term covers (the demonstrator's, or every step with
@@ -43,7 +48,8 @@ def bc_loss(logp: jax.Array, demo: jax.Array) -> jax.Array:
 def imitation_loss(kind: str, logp: jax.Array, adv: jax.Array, demo: jax.Array, beta: jax.Array,
                    temperature: float = 1.0, max_weight: float = 20.0) -> jax.Array:
     """The `temporal.demo_loss` term before its coefficient (0 for "is", which has none); "dapg" decays
-    with the phase: (1 - beta) x BC, so the demonstrator's pull fades as the policy takes over."""
+    with the phase: (1 - beta) x BC, so the demonstrator's pull fades as the policy takes over (beta: the
+    schedule's value after this rollout's episodes, i.e. the next rollout's)."""
     if kind == "is":
         return jnp.zeros((), logp.dtype)
     if kind == "sil":
@@ -52,4 +58,6 @@ def imitation_loss(kind: str, logp: jax.Array, adv: jax.Array, demo: jax.Array, 
         return awr_loss(logp, adv, demo, temperature, max_weight)
     if kind == "dapg":
         return (1.0 - beta) * bc_loss(logp, demo)
-    raise ValueError(f"temporal.demo_loss={kind!r}: allowed is, sil, awr, dapg")
+    if kind == "bc":
+        return bc_loss(logp, demo)
+    raise ValueError(f"temporal.demo_loss={kind!r}: allowed is, sil, awr, dapg, bc")

@@ -23,7 +23,7 @@ from jaxphase.config import TemporalConfig
 
 @struct.dataclass
 class PhaseState:
-    advances: jax.Array  # () int32: times beta went up by alpha
+    advances: jax.Array  # () int32: windows passed so far (beta's steps; see `beta`)
     window_sum: jax.Array  # () score sum of the current window
     window_count: jax.Array  # () int32 episodes in the current window
     window_score: jax.Array  # () mean score of the last completed window (NaN before the first)
