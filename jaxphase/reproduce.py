@@ -177,7 +177,7 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, bi
                                          "PPO"])]
     if set(curves) <= {"TP V1", "PPO"}:  # the demo: one panel pair
         panels = panels[:1]
-    fig, axes = plt.subplots(2, len(panels), figsize=(6 * len(panels), 7.5), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(2, len(panels), figsize=(max(6 * len(panels), 9), 7.5), sharex=True, squeeze=False)
     colours = {"TP V1": "C0", "TP V2": "C1", "TP V3": "C2", "TP no IS": "C3", "TP fixed step": "C4", "PPO": "C7",
                "TP V1 appendix": "C5", "TP V1 authors": "C6"}
     for col, (name, methods) in enumerate(panels):
