@@ -21,7 +21,7 @@ RUN := runs/demo
 run: $(STAMP)
 	rm -rf $(RUN)
 	$(BIN)/jaxphase reproduce pyflags-temporal --scale demo --out $(RUN)
-	$(BIN)/jaxphase eval $(RUN)/temporal --episodes 4 --video $(RUN)/phased-policy.mp4
+	$(BIN)/jaxphase eval $(RUN)/temporal --episodes 16 --sample --video $(RUN)/phased-policy.mp4
 
 play: $(STAMP)
 	$(BIN)/jaxphase play --steps 2000 --seed 0 --video runs/play.mp4

@@ -79,6 +79,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--episodes", type=_positive_int, default=8)
     ev.add_argument("--seed", type=_seed, default=0)
     ev.add_argument("--video", type=_video_path, default=None, help="record the first episode")
+    ev.add_argument("--sample", action="store_true",
+                    help="sample the actions as in training (default: the policy's most likely action)")
 
     rep = sub.add_parser("reproduce", help="train the paper's comparisons and write their figure and JSON summary")
     rep.add_argument("experiment", choices=["pyflags-temporal", "fetch-reward"],
@@ -306,7 +308,7 @@ def _eval(args: argparse.Namespace) -> int:
     from jaxphase.evaluate import EvalError, evaluate
 
     try:
-        result = evaluate(args.run, episodes=args.episodes, seed=args.seed, video=args.video)
+        result = evaluate(args.run, episodes=args.episodes, seed=args.seed, video=args.video, sample=args.sample)
     except EvalError as err:
         return _fail(str(err))
     print(f"{args.run}: {result}")

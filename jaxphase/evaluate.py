@@ -32,32 +32,39 @@ class EvalResult:
     success: float
     checkpoint: int | None = None
     video: Path | None = None
+    sampled: bool = False
 
     def __str__(self) -> str:
         where = f"checkpoint {self.checkpoint}, " if self.checkpoint is not None else ""
-        text = (f"{where}{self.episodes} episodes (deterministic policy, seed 0 of the run): return "
+        how = "sampled actions" if self.sampled else "deterministic policy"
+        text = (f"{where}{self.episodes} episodes ({how}, seed 0 of the run): return "
                 f"{self.mean_return:.3f} +- {self.std_return:.3f}, game score {self.mean_score:+.3f}, "
                 f"success {self.success:.3f}")
         return text + (f"\nvideo: {self.video}" if self.video is not None else "")
 
 
-def evaluate_policy(trainer, model, episodes: int = 8, seed: int = 0, video: str | None = None) -> EvalResult:
-    """Play `episodes` full episodes with the deterministic policy `model` = (params, obs_stats)."""
+def evaluate_policy(trainer, model, episodes: int = 8, seed: int = 0, video: str | None = None,
+                    sample: bool = False) -> EvalResult:
+    """Play `episodes` full episodes with the policy `model` = (params, obs_stats): its mode, or with `sample`
+    actions drawn as in training (what a phased policy's scores in docs/results.md are measured with)."""
     env, spec, horizon = trainer.env, trainer.action_spec, trainer.config.env.horizon
 
     def episode(key):
         s = env.reset(key)
 
-        def body(carry, _):
+        def body(carry, k):
             s, done = carry
             means, log_std, logits, _ = trainer.apply(model, s.obs)
-            nxt = env.step(s, distributions.to_env(distributions.mode(means, log_std, logits), spec))
+            action = (distributions.sample(k, means, log_std, logits) if sample
+                      else distributions.mode(means, log_std, logits))
+            nxt = env.step(s, distributions.to_env(action, spec))
             alive = 1.0 - done
             out = (nxt.reward * alive, (nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]) * alive,
                    nxt.metrics.get("success", jnp.zeros(())) * alive, nxt.pipeline_state)
             return (nxt, jnp.maximum(done, nxt.done)), out
 
-        _, (r, score, success, games) = jax.lax.scan(body, (s, jnp.zeros(())), None, length=horizon)
+        _, (r, score, success, games) = jax.lax.scan(body, (s, jnp.zeros(())),
+                                                     jax.random.split(jax.random.fold_in(key, 1), horizon))
         return r.sum(), score.sum(), success.max(), games
 
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
@@ -68,10 +75,11 @@ def evaluate_policy(trainer, model, episodes: int = 8, seed: int = 0, video: str
 
         out = save_rollout_video(jax.tree.map(lambda x: x[0], games), env.arena(), video)
     return EvalResult(episodes, float(np.mean(returns)), float(np.std(returns)), float(np.mean(scores)),
-                      float(np.mean(successes)), video=out)
+                      float(np.mean(successes)), video=out, sampled=sample)
 
 
-def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | None = None) -> EvalResult:
+def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | None = None,
+             sample: bool = False) -> EvalResult:
     """Restore the newest checkpoint of a run directory and evaluate seed 0's policy."""
     run = Path(run)
     cfg_path = run / "config.yaml"
@@ -90,7 +98,7 @@ def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | Non
         raise EvalError(f"{run}: no checkpoint to evaluate")
     step, state = restored
     model = jax.tree.map(lambda x: x[0], (state.params, state.obs_stats))  # seed 0
-    result = evaluate_policy(trainer, model, episodes, seed, video)
+    result = evaluate_policy(trainer, model, episodes, seed, video, sample)
     result.checkpoint = step
     return result
 

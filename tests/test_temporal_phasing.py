@@ -575,3 +575,19 @@ def test_imitation_moves_the_policy_toward_the_rule_player_in_a_short_run():
     assert last < 0.8 * first, (first, last)
     _, is_last = run()  # the same seed, start and budget
     assert last < 0.8 * is_last, (last, is_last)
+
+
+def test_eval_sample_plays_sampled_actions_and_the_default_the_mode(tmp_path):
+    """`jaxphase eval --sample` draws the actions as training does; without it the policy's mode plays, and
+    the same seed gives the same result (the reset states do not depend on the flag)."""
+    from jaxphase.evaluate import evaluate_policy
+
+    raw = {**TINY, "method": "temporal", "env": {**TINY["env"], "horizon": 32}}
+    trainer = make_train(config_from_dict(raw))
+    state = trainer.init(jax.random.PRNGKey(0))
+    model = (state.params, state.obs_stats)
+    mode_a = evaluate_policy(trainer, model, episodes=4, seed=3)
+    mode_b = evaluate_policy(trainer, model, episodes=4, seed=3)
+    sampled = evaluate_policy(trainer, model, episodes=4, seed=3, sample=True)
+    assert (mode_a.mean_return, mode_a.mean_score) == (mode_b.mean_return, mode_b.mean_score)
+    assert sampled.sampled and not mode_a.sampled and "sampled actions" in str(sampled)
