@@ -26,10 +26,15 @@ class Algorithm:
     update_schedule: Callable[[Any, dict], tuple[Any, dict]]  # (schedule, finished (T, N)) -> (schedule, metrics)
     data_keys: tuple[str, ...] = ()  # transition extras the loss reads besides obs/action/log_prob
     # Optional hooks (None: not used). model = (params, obs_stats); tr = the (T, N) transitions.
+    # (schedule, tr, model, key, shared) -> (schedule, metrics), after the rollout and before relabel
+    pre_relabel: Callable | None = None
     relabel: Callable | None = None  # (schedule, tr, model, key) -> (tr with new "reward", metrics), before GAE
-    post_update: Callable | None = None  # (schedule, tr, model after SGD, key) -> (schedule, metrics)
+    post_update: Callable | None = None  # (schedule, tr, model after SGD, key, shared) -> (schedule, metrics)
     hyperparameters: Callable | None = None  # schedule -> {"learning_rate": ...} for this iteration's SGD
     needs_next_obs: bool = False  # the rollout stores next_obs (before reset) and terminal
+    # Arrays every seed reads and none changes (reward phasing's demonstrations): passed to the iteration
+    # as one unbatched argument, so a vmap over seeds does not copy them per seed.
+    shared: Any = None
 
 
 def ppo_algorithm(cfg: TrainConfig, policy_fn: Callable, spec: ActionSpec) -> Algorithm:

@@ -73,6 +73,19 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", default=None, help="run directory (default runs/<preset name>)")
     train.add_argument("--resume", action="store_true", help="continue from the newest valid checkpoint in --out")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.add_argument("--init-from", default=None, metavar="RUN_DIR",
+                       help="start from another run's newest train state (parameters, optimiser, observation "
+                            "statistics, discriminator) with this config's schedule, e.g. a `jaxphase pretrain` "
+                            "warm start or an earlier stage of a chain")
+
+    pre = sub.add_parser("pretrain", help="warm start on the demonstrations (behaviour cloning + value "
+                                          "pretraining) into a run directory for `train --init-from`")
+    pre.add_argument("config", help="a preset with a pretrain: block or --set pretrain.bc_steps=..., e.g. "
+                                    "configs/fetch_pick_and_place/pretrain_cpu.yaml")
+    pre.add_argument("--out", required=True, help="the run directory to write")
+    pre.add_argument("--seeds", type=_positive_int, default=None, help="independent warm starts (one per seed)")
+    pre.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    pre.add_argument("--quiet", action="store_true", help="no progress output")
 
     ev = sub.add_parser("eval", help="play episodes with a trained policy and print the score")
     ev.add_argument("run", help="a run directory written by `jaxphase train`")
@@ -100,6 +113,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--eval-episodes", type=_positive_int, default=None,
                      help="pyflags-temporal: episodes per seed for the final policy (default 256; the demonstrator "
                           "gets 4x); fetch-reward: the rule player's episodes (default 512)")
+    rep.add_argument("--rows", default=None, metavar="A,B",
+                     help="fetch-reward only: the rows to train, comma-separated (default all: RP V1, RP V2, "
+                          "'PPO (warm start)', 'RP V1 appendix', PPO, \"authors' chain\"; the warm start and BC "
+                          "alone always)")
     rep.add_argument("--quiet", action="store_true", help="no progress output")
 
     demos = sub.add_parser("demos", help="collect reward phasing's demonstrations (the rule player) into an .npz")
@@ -183,6 +200,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _reproduce(args)
     if args.command == "demos":
         return _demos(args)
+    if args.command == "pretrain":
+        return _pretrain(args)
     if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-"):
         if any(b.startswith("mjx") for b in args.backends):
             _split_cpu_for_mjx(args.cpu_devices)
@@ -231,7 +250,7 @@ def _train(args: argparse.Namespace) -> int:
     from jaxphase.driver import TrainingDiverged, run_training
 
     try:
-        result = run_training(cfg, out, resume=args.resume, show_progress=not args.quiet)
+        result = run_training(cfg, out, resume=args.resume, show_progress=not args.quiet, init_from=args.init_from)
     except ConfigError as err:
         return _fail(str(err))
     except TrainingDiverged as err:
@@ -249,6 +268,22 @@ def _train(args: argparse.Namespace) -> int:
             print(f"  {name.replace('episode_', '')} per seed: {', '.join(f'{x:.3f}' for x in v)} "
                   f"(std {np.nanstd(v):.3f}, min {np.nanmin(v):.3f}, max {np.nanmax(v):.3f})")
     print(f"learning curve: {result.plot}")
+    return 0
+
+
+def _pretrain(args: argparse.Namespace) -> int:
+    from jaxphase.config import ConfigError, load_config
+    from jaxphase.driver import run_pretrain
+
+    overrides = list(args.overrides) + ([f"run.seeds={args.seeds}"] if args.seeds is not None else [])
+    try:
+        cfg = load_config(args.config, overrides)
+        summary = run_pretrain(cfg, args.out, show_progress=not args.quiet)
+    except ConfigError as err:
+        return _fail(str(err))
+    print(f"{args.out}: warm start of {cfg.run.seeds} seed(s) on {summary['demo_episodes']} demonstration episodes; "
+          f"held-out action MSE {summary['heldout_action_mse_before']:.4f} -> {summary['heldout_action_mse_after']:.4f}"
+          f"; next: jaxphase train CONFIG --init-from {args.out}")
     return 0
 
 
@@ -289,9 +324,12 @@ def _reproduce(args: argparse.Namespace) -> int:
 
             if args.scale == "demo":
                 raise ConfigError("--scale demo is for pyflags-temporal; fetch-reward allows cpu, paper, smoke")
+            rows = tuple(r.strip() for r in args.rows.split(",") if r.strip()) if args.rows else None
             rep = reproduce_fetch_reward(args.env, args.scale, args.seeds or 2, args.out, args.results, args.resume,
-                                         args.eval_episodes, show_progress=not args.quiet)
+                                         args.eval_episodes, show_progress=not args.quiet, rows=rows)
         else:
+            if args.rows:
+                raise ConfigError("--rows is for fetch-reward")
             default_seeds = 2 if args.scale == "demo" else 4
             rep = reproduce_pyflags_temporal(args.scale, args.seeds or default_seeds, args.out, args.results, args.resume,
                                              args.eval_episodes, show_progress=not args.quiet)

@@ -41,6 +41,9 @@ LOG_Z_SIGN = {"maximise": -1.0, "minimise": 1.0}  # the sign of w_r log Z in the
 LOG_Z_SIGNS = tuple(LOG_Z_SIGN)
 REWARD_VARIANTS = ("constant", "random")  # reward phasing V1, V2
 DISCRIMINATORS = ("airl", "gail")
+# when the discriminator trains on a rollout: after the PPO update (ours), or before its reward labels that
+# rollout (the authors' code)
+DISC_UPDATES = ("after_ppo", "before_reward")
 IRL_REWARDS = ("softplus", "logit", "shaping")  # reward.irl_reward: jaxphase.reward.discriminator.dense_reward
 DEMONSTRATOR_ENVS = ("pyflags", "fetch-pick-and-place", "fetch-slide")  # the envs with a rule demonstrator
 
@@ -260,6 +263,14 @@ class RewardConfig:
     late_alpha: float = 0.001
     late_learning_rate: float = 7e-5
     late_ent_coef: float = 0.001
+    # The phase a run starts in (1 = the appendix's beta = 0). The authors' released Fetch runs start at
+    # 0.15 (P&P) / 0.25 (Slide), the last stage of a chain (docs/reward_phasing.md, "Chained stages").
+    w_init: float = 1.0
+    # Discriminator options (docs/reward_phasing.md, "A discriminator that does not win"); 0 = off.
+    disc_grad_penalty: float = 0.0  # coef of E_demo ||d logit / d (s, s')||^2 (R1 on the demonstrations)
+    disc_label_smoothing: float = 0.0  # targets 1 - eps (demo) and eps (policy) in the logistic loss
+    disc_replay: int = 0  # past rollouts kept; the policy side of each step is drawn from them and the current one
+    disc_update: str = "after_ppo"
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         variant=(lambda v: v in REWARD_VARIANTS, f"one of {', '.join(REWARD_VARIANTS)}"),
@@ -278,7 +289,55 @@ class RewardConfig:
         late_alpha=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1]"),
         late_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
         late_ent_coef=(lambda v: v >= 0.0, "a number >= 0"),
+        w_init=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1] (the dense weight at the start; 1 = beta 0)"),
+        disc_grad_penalty=(lambda v: v >= 0.0, "a number >= 0 (0: off)"),
+        disc_label_smoothing=(lambda v: 0.0 <= v < 0.5, "a number in [0, 0.5) (0: off)"),
+        disc_replay=(lambda v: 0 <= v <= 1024, "an integer in [0, 1024] (past rollouts; 0: off)"),
+        disc_update=(lambda v: v in DISC_UPDATES, f"one of {', '.join(DISC_UPDATES)}"),
     )
+
+
+@dataclasses.dataclass(frozen=True)
+class PretrainConfig:
+    """A warm start on the demonstrations before RL (`jaxphase pretrain`, or this block in a train config).
+
+    Behaviour cloning: `bc_steps` Adam steps on minibatches of `batch_size` demonstration transitions,
+    maximising the policy's log-likelihood of the demonstrator's stored action with the log-std held at
+    `log_std` (so it is the means' squared error, and the binary dims' cross-entropy), then the log-std set
+    to `log_std`. Value pretraining: `value_steps` steps regressing the critic on the demonstrations'
+    discounted returns of the target reward (gamma = ppo.gamma; returns to go, truncated at the time limit).
+    `holdout`: the share of demonstration episodes kept out of training, on which the action error is
+    reported. Observation statistics start from the demonstrations' observations. 0 steps: off.
+    """
+
+    bc_steps: int = 0
+    value_steps: int = 0
+    batch_size: int = 1024
+    learning_rate: float = 1e-3
+    log_std: float = -1.0
+    holdout: float = 0.1
+    # DAgger (Ross et al. 2011) on top of BC: `dagger_rounds` times, play `dagger_episodes` episodes with the
+    # cloned policy's mean action, label the states it visits with the clean rule action (the demonstrator is
+    # a jittable rule, so it can be asked anywhere), add them to the data and take `dagger_steps` more steps.
+    dagger_rounds: int = 0
+    dagger_episodes: int = 256
+    dagger_steps: int = 1000
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        bc_steps=(lambda v: v >= 0, "an integer >= 0 (0: no behaviour cloning)"),
+        value_steps=(lambda v: v >= 0, "an integer >= 0 (0: no value pretraining)"),
+        batch_size=(_positive, "an integer >= 1"),
+        learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
+        log_std=(lambda v: -5.0 <= v <= 2.0, "a number in [-5, 2]"),
+        holdout=(lambda v: 0.0 <= v < 1.0, "a number in [0, 1)"),
+        dagger_rounds=(lambda v: 0 <= v <= 100, "an integer in [0, 100] (0: off)"),
+        dagger_episodes=(_positive, "an integer >= 1"),
+        dagger_steps=(_positive, "an integer >= 1"),
+    )
+
+    @property
+    def enabled(self) -> bool:
+        return self.bc_steps > 0 or self.value_steps > 0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -312,6 +371,7 @@ class TrainConfig:
     ppo: PPOConfig = PPOConfig()
     temporal: TemporalConfig = TemporalConfig()
     reward: RewardConfig = RewardConfig()
+    pretrain: PretrainConfig = PretrainConfig()
     run: RunConfig = RunConfig()
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(method=(lambda v: v in METHODS, f"one of {', '.join(METHODS)}"))
@@ -402,6 +462,14 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
     if cfg.method == "reward" and cfg.reward.demo_file and not Path(cfg.reward.demo_file).is_file():
         raise ConfigError(f"reward.demo_file={cfg.reward.demo_file!r}: no such file (write one with `jaxphase demos`, "
                           f"or leave it empty to collect the demonstrations when training starts)")
+    if cfg.pretrain.enabled and cfg.env.name not in DEMONSTRATOR_ENVS:
+        raise ConfigError(f"pretrain needs an env with a rule demonstrator (env.name one of "
+                          f"{', '.join(DEMONSTRATOR_ENVS)}), got {cfg.env.name!r}")
+    if cfg.pretrain.dagger_rounds and not cfg.pretrain.bc_steps:
+        raise ConfigError(f"pretrain.dagger_rounds={cfg.pretrain.dagger_rounds} needs behaviour cloning first: set "
+                          f"pretrain.bc_steps >= 1")
+    if cfg.pretrain.enabled and cfg.reward.demo_file and not Path(cfg.reward.demo_file).is_file():
+        raise ConfigError(f"reward.demo_file={cfg.reward.demo_file!r}: no such file (pretrain reads its demonstrations)")
     if cfg.env.map_file != "default" and not Path(cfg.env.map_file).is_file():
         raise ConfigError(f"env.map_file={cfg.env.map_file!r}: no such file (or use 'default')")
     return cfg

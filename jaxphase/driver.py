@@ -45,7 +45,12 @@ def _summary_key(cfg: TrainConfig) -> str:
     return "episode_success" if cfg.env.name == "pyflags-reach" else "episode_score"
 
 
-def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_progress: bool = True) -> RunResult:
+def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_progress: bool = True,
+                 init_from: str | Path | None = None) -> RunResult:
+    """Train `cfg` into `out` (config, logs, checkpoints, plot, summary). `init_from`: a run directory whose
+    newest train state this run starts from (`jaxphase.stages`); with a `pretrain:` block the warm start on
+    the demonstrations runs first (`jaxphase.pretrain`). Either way the starting state is checkpoint 0, so a
+    `resume` never repeats them."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     stored = out / "config.yaml"
@@ -65,12 +70,14 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
         save(trainer.demonstrations, out / "demonstrations.npz")  # what the discriminator was trained against
     keys = jax.random.split(jax.random.PRNGKey(cfg.run.seed), cfg.run.seeds)
     state = jax.jit(trainer.init_seeds)(keys)
-    chunk = jax.jit(jax.vmap(trainer.chunk))
+    # One copy of the shared arrays (reward phasing's demonstrations) for all seeds, not one per seed.
+    shared = trainer.algorithm.shared
+    chunk = jax.jit(jax.vmap(trainer.chunk_shared, in_axes=(0, None)))
     ckpts = Checkpoints(out / "checkpoints", keep=cfg.run.keep_checkpoints)
     log = RunLog(out, resume)
     say = (lambda msg: print(msg, file=sys.stderr)) if show_progress else (lambda msg: None)
 
-    done_chunks = 0
+    done_chunks, restored = 0, None
     if resume:
         restored = ckpts.restore_latest(state, warn=say)
         if restored is not None:
@@ -78,6 +85,10 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
             print(f"resumed from checkpoint {done_chunks} ({done_chunks * cfg.run.chunk_iterations} iterations)",
                   file=sys.stderr)
         log.truncate_after(done_chunks * cfg.run.chunk_iterations)
+    if not resume or restored is None:
+        state = prepare_start(cfg, trainer, state, out, init_from, say)
+        if init_from is not None or cfg.pretrain.enabled:
+            ckpts.save(0, state)
 
     per_chunk = cfg.run.chunk_iterations
     n_chunks = -(-cfg.iterations // per_chunk)
@@ -90,7 +101,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     try:
         for c in range(done_chunks, n_chunks):
             t0 = time.perf_counter()
-            state, metrics = chunk(state)
+            state, metrics = chunk(state, shared)
             metrics = jax.device_get(metrics)
             dt = time.perf_counter() - t0
             if not np.all(np.isfinite(metrics["loss"])):
@@ -130,6 +141,62 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     (out / "summary.json").write_text(json.dumps({k: str(v) if isinstance(v, Path) else v
                                                   for k, v in dataclasses.asdict(result).items()}, indent=1))
     return result
+
+
+def prepare_start(cfg: TrainConfig, trainer, state, out: Path, init_from: str | Path | None, say) -> object:
+    """The fresh batched `state` with `init_from`'s carried parts, then pretrained when `cfg.pretrain` asks;
+    notes in out/init_from.json and out/pretrain.json."""
+    if init_from is not None:
+        from jaxphase.stages import initialise_from
+
+        state, note = initialise_from(state, cfg, init_from)
+        (out / "init_from.json").write_text(json.dumps(note, indent=1))
+        say(f"starting from {init_from} (checkpoint {note['checkpoint']}, {note['method']}): {', '.join(note['taken'])}")
+    if cfg.pretrain.enabled:
+        from jaxphase.pretrain import pretrain_seeds
+
+        demos = trainer.demonstrations if trainer.demonstrations is not None else pretrain_demonstrations(cfg, trainer)
+        t0 = time.perf_counter()
+        state, summary = pretrain_seeds(trainer, state, demos, cfg.pretrain, cfg.run.seed)
+        summary["wall_s"] = round(time.perf_counter() - t0, 1)
+        (out / "pretrain.json").write_text(json.dumps(summary, indent=1))
+        say(f"pretrained on {demos.episodes} demonstration episodes in {summary['wall_s']:.0f} s: held-out action "
+            f"MSE {summary['heldout_action_mse_before']:.4f} -> {summary['heldout_action_mse_after']:.4f}, value MSE "
+            f"{summary['heldout_value_mse_before']:.3f} -> {summary['heldout_value_mse_after']:.3f}")
+    return state
+
+
+def pretrain_demonstrations(cfg: TrainConfig, trainer):
+    """The demonstrations a non-reward run pretrains on (`reward.demo_file`, else collected)."""
+    from jaxphase.ppo.train import demonstrations_for
+
+    return demonstrations_for(cfg, trainer.env, trainer.action_spec)
+
+
+def run_pretrain(cfg: TrainConfig, out: str | Path, show_progress: bool = True) -> dict:
+    """`jaxphase pretrain`: a run directory holding only the warm start (checkpoint 0), for `--init-from`."""
+    if not cfg.pretrain.enabled:
+        raise ConfigError("pretrain: pretrain.bc_steps and pretrain.value_steps are both 0; set at least one, e.g. "
+                          "--set pretrain.bc_steps=2000")
+    out = Path(out)
+    if (out / "checkpoints").is_dir() and any((out / "checkpoints").iterdir()):
+        raise ConfigError(f"--out {out} already holds a run with checkpoints; choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
+    trainer = make_train(cfg)
+    if trainer.demonstrations is not None:
+        from jaxphase.reward.demonstrations import save
+
+        save(trainer.demonstrations, out / "demonstrations.npz")
+    say = (lambda msg: print(msg, file=sys.stderr)) if show_progress else (lambda msg: None)
+    state = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(cfg.run.seed), cfg.run.seeds))
+    state = prepare_start(cfg, trainer, state, out, None, say)
+    ckpts = Checkpoints(out / "checkpoints", keep=cfg.run.keep_checkpoints)
+    try:
+        ckpts.save(0, state)
+    finally:
+        ckpts.close()
+    return json.loads((out / "pretrain.json").read_text())
 
 
 def run_demonstrations(cfg: TrainConfig, out: Path):

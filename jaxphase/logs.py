@@ -12,7 +12,8 @@ COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", 
            "loss", "pg_loss", "v_loss", "entropy", "approx_kl", "grad_norm", "beta", "w_r", "window_score",
            "phase_episodes", "rl_fraction", "is_loss", "demo_log_rho", "step_success", "target_reward", "w",
            "dense_reward", "blended_reward", "disc_loss", "disc_acc_policy", "disc_acc_demo", "disc_active",
-           "learning_rate", "ent_coef", "imitation_loss", "rule_distance", "fire_gap", "wall_s")
+           "learning_rate", "ent_coef", "imitation_loss", "rule_distance", "fire_gap", "disc_grad_penalty",
+           "wall_s")
 
 
 class RunLog:

@@ -9,6 +9,7 @@ mean and min..max over seeds) and a JSON summary.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import platform
@@ -27,27 +28,118 @@ from jaxphase.reproduce import Reproduction, _cores, refuse_existing_runs
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 TASKS = ("pick-and-place", "slide")
 SCALES = ("cpu", "paper", "smoke")
-METHODS = {"RP V1": "reward", "RP V2": "reward_v2", "PPO": "ppo"}  # method -> preset stem ("_cpu" added)
+# The paper's three presets per task (Figures A.4, A.5): method -> preset stem ("_cpu" added at CPU scale)
+PAPER_PRESETS = {"RP V1": "reward", "RP V2": "reward_v2", "PPO": "ppo"}
+PRETRAIN_OFF = ["pretrain.bc_steps=0", "pretrain.value_steps=0", "pretrain.dagger_rounds=0"]
+CHAIN = (1.0, 0.55)  # the authors' earlier stages' w_init; the last stage starts at the preset's w_init
+
+
+@dataclasses.dataclass(frozen=True)
+class Stage:
+    """One training run of the reproduction: a preset stem, overrides, and the run it starts from."""
+
+    run: str  # directory under --out
+    stem: str  # preset stem in configs/fetch_<task>/ ("_cpu" added at CPU scale)
+    overrides: tuple[str, ...] = ()
+    init_from: str | None = None  # another stage's run directory, or WARM_START
+    steps_share: int = 1  # the stage trains total_steps / steps_share (the chain's stages split one budget)
+
+
+WARM_START = "warm-start"
+
+
+def methods(task: str) -> dict[str, tuple[Stage, ...]]:
+    """The rows that train, each a chain of stages (one stage except the authors' chain)."""
+    last_w = 0.15 if task == "pick-and-place" else 0.25
+    n = len(CHAIN) + 1
+    chain, previous = [], None
+    for i, w in enumerate(CHAIN + (last_w,)):
+        name = f"authors-chain-{i + 1}-w{w:.2f}"
+        chain.append(Stage(name, "reward_authors", (f"reward.w_init={w}",), previous, n))
+        previous = name
+    return {
+        "RP V1": (Stage("rp-v1-warm", "reward_warm", tuple(PRETRAIN_OFF), WARM_START),),
+        "RP V2": (Stage("rp-v2-warm", "reward_warm", tuple(PRETRAIN_OFF + ["reward.variant=random"]), WARM_START),),
+        "PPO (warm start)": (Stage("ppo-warm", "reward_warm", tuple(PRETRAIN_OFF + ["method=ppo"]), WARM_START),),
+        "RP V1 appendix": (Stage("rp-v1-appendix", "reward"),),
+        "PPO": (Stage("ppo", "ppo"),),
+        "authors' chain": tuple(chain),
+    }
+
+
+METHODS = tuple(methods("pick-and-place")) + ("BC alone",)
 # smoke: seconds per method, to check the pipeline (tests use it); not a result.
 SMOKE = ["network.hidden=[16, 16]", "ppo.num_envs=4", "ppo.unroll_length=16", "ppo.num_minibatches=2",
          "ppo.update_epochs=1", "ppo.total_steps=384", "run.chunk_iterations=3", "run.checkpoint_every=2"]
-SMOKE_REWARD = ["reward.disc_hidden=[16, 16]", "reward.demo_episodes=2", "reward.disc_minibatches=2",
+SMOKE_REWARD = ["reward.disc_hidden=[16, 16]", "reward.demo_episodes=4", "reward.disc_minibatches=2",
                 "reward.disc_epochs=1", "reward.alpha=0.25", "reward.update_every=1", "reward.late_alpha=0.25"]
+SMOKE_PRETRAIN = ["pretrain.bc_steps=20", "pretrain.value_steps=20", "pretrain.batch_size=64",
+                  "pretrain.dagger_rounds=1", "pretrain.dagger_episodes=2", "pretrain.dagger_steps=10"]
 # The paper's end values (Figures A.4, A.5) and its rule players' per-step success (spec).
 PAPER = {"pick-and-place": {"RP V1": 0.75, "RP V2": 0.035, "demonstrator": 0.36},
          "slide": {"RP V1": 0.23, "RP V2": 0.12, "demonstrator": 0.115}}
 
 
+def preset_path(task: str, stem: str, scale: str) -> Path:
+    return CONFIGS / f"fetch_{task.replace('-', '_')}" / f"{stem}{'' if scale == 'paper' else '_cpu'}.yaml"
+
+
 def preset(task: str, method: str, scale: str) -> Path:
-    stem = METHODS[method] + ("" if scale == "paper" else "_cpu")
-    return CONFIGS / f"fetch_{task.replace('-', '_')}" / f"{stem}.yaml"
+    """The paper's preset of `method` (RP V1, RP V2 or PPO)."""
+    return preset_path(task, PAPER_PRESETS[method], scale)
+
+
+def stage_config(task: str, stage: Stage, scale: str, seeds: int) -> TrainConfig:
+    path = preset_path(task, stage.stem, scale)
+    overrides = [f"run.seeds={seeds}"]
+    if scale == "smoke":
+        overrides += SMOKE + SMOKE_REWARD + (SMOKE_PRETRAIN if stage.stem == "reward_warm" else [])
+    overrides += list(stage.overrides)
+    cfg = load_config(path, overrides)
+    if stage.steps_share > 1:
+        cfg = load_config(path, overrides + [f"ppo.total_steps={max(cfg.ppo.batch_size, cfg.ppo.total_steps // stage.steps_share)}"])
+    return cfg
+
+
+def warm_start_config(task: str, scale: str, seeds: int) -> TrainConfig:
+    overrides = [f"run.seeds={seeds}"] + (SMOKE + SMOKE_REWARD + SMOKE_PRETRAIN if scale == "smoke" else [])
+    return load_config(preset_path(task, "reward_warm", scale), overrides)
 
 
 def method_config(task: str, method: str, scale: str, seeds: int) -> TrainConfig:
-    overrides = [f"run.seeds={seeds}"]
-    if scale == "smoke":
-        overrides += SMOKE + (SMOKE_REWARD if METHODS[method] != "ppo" else [])
-    return load_config(preset(task, method, scale), overrides)
+    """The config of a one-stage row (the first stage of the chain)."""
+    return stage_config(task, methods(task)[method][0], scale, seeds)
+
+
+def policy_step_success(run: Path, episodes: int, seed: int = 12345, sample: bool = True) -> list[float]:
+    """Per seed, the per-step success of a run's newest policy on its training protocol (actions sampled as in
+    training, or the mean), over `episodes` episodes of one jitted vmap."""
+    from jaxphase.ppo.train import make_train
+    from jaxphase.driver import run_demonstrations
+    from jaxphase.stages import load_run
+
+    cfg, state, _ = load_run(run)
+    trainer = make_train(cfg, demonstrations=run_demonstrations(cfg, run))
+    env, spec = trainer.env, trainer.action_spec
+    from jaxphase import distributions
+    from jaxphase.networks import ActorCritic
+
+    def one_seed(model):
+        def episode(k):
+            def step(s, k_step):
+                x = model[1].normalize(s.obs) if cfg.ppo.normalize_observations else s.obs
+                means, log_std, logits = trainer.network.apply(model[0], x, method=ActorCritic.policy)
+                a = distributions.sample(k_step, means, log_std, logits) if sample else \
+                    distributions.mode(means, log_std, logits)
+                nxt = env.step(s, distributions.to_env(a, spec))
+                return nxt, nxt.metrics["success"]
+
+            return jax.lax.scan(step, env.reset(k), jax.random.split(jax.random.fold_in(k, 1), env.horizon))[1]
+
+        return jax.vmap(episode)(jax.random.split(jax.random.PRNGKey(seed), episodes)).mean()
+
+    models = (state.params, state.obs_stats)
+    return [float(x) for x in np.asarray(jax.jit(lambda m: jax.lax.map(one_seed, m))(models))]
 
 
 def demonstrator_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> dict:
@@ -136,14 +228,15 @@ def smooth(x: np.ndarray, k: int) -> np.ndarray:
 
 
 def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, idle: float | None = None,
-           flail: float | None = None) -> Path:
+           flail: float | None = None, bc: float | None = None) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colours = {"RP V1": "C0", "RP V2": "C1", "PPO": "C7"}
-    fig, (ax, bx, ex) = plt.subplots(3, 1, figsize=(8, 9.5), sharex=True, gridspec_kw={"height_ratios": [2, 1, 1]})
+    colours = {"RP V1": "C0", "RP V2": "C1", "PPO": "C7", "PPO (warm start)": "C2", "RP V1 appendix": "C4",
+               "authors' chain": "C5"}
+    fig, (ax, bx, ex) = plt.subplots(3, 1, figsize=(9, 10), sharex=True, gridspec_kw={"height_ratios": [2, 1, 1]})
     for m, cs in curves.items():
         n = min(len(c["steps"]) for c in cs)
         steps = cs[0]["steps"][:n]
@@ -156,6 +249,8 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, id
         ent = np.array([c["entropy"][:n] for c in cs])
         ex.plot(steps, ent.mean(0), color=colours.get(m), label=m)
     ax.axhline(demo, color="k", ls="--", lw=1, label=f"rule player ({demo:.3f})")
+    if bc is not None:
+        ax.axhline(bc, color="C2", ls="-.", lw=1, label=f"BC alone, the warm start ({bc:.3f})")
     if idle is not None:
         ax.axhline(idle, color="k", ls=":", lw=1, label=f"zero actions ({idle:.3f})")
     if flail is not None:
@@ -178,101 +273,189 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, id
     return out
 
 
+def _chain_curves(stage_curves: list[list[dict]]) -> list[dict]:
+    """Per seed, the stages' curves joined end to end (each stage's steps offset by the ones before it)."""
+    out = []
+    for per_stage in zip(*stage_curves):
+        offset, parts = 0, []
+        for c in per_stage:
+            parts.append({**c, "steps": c["steps"] + offset})
+            offset += int(c["steps"][-1])
+        out.append({k: np.concatenate([p[k] for p in parts]) for k in parts[0]})
+    return out
+
+
+def spread_check(per_seed: dict[str, list[float]], method: str, others: tuple[str, ...]) -> dict:
+    """Whether `method` beats each of `others` by more than the seed spread: its worst seed above their best."""
+    mine = per_seed.get(method)
+    out = {}
+    for o in others:
+        if mine is None or o not in per_seed:
+            continue
+        out[o] = bool(min(mine) > max(per_seed[o]))
+    return out
+
+
 def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", seeds: int = 2,
                            out: str | Path | None = None, results: str | Path | None = None, resume: bool = False,
-                           demo_episodes: int | None = None, show_progress: bool = True) -> Reproduction:
-    from jaxphase.driver import run_training
+                           demo_episodes: int | None = None, show_progress: bool = True,
+                           rows: tuple[str, ...] | None = None) -> Reproduction:
+    """Every row of the comparison (or those named in `rows`; BC alone and the warm start always), one after the other in this process: the shared warm start (`jaxphase
+    pretrain`), RP V1, RP V2 and PPO from it (`--init-from`), BC alone (the warm start's policy), the
+    appendix-faithful RP V1 and PPO from scratch, and the authors' chain of stages."""
+    from jaxphase.driver import run_pretrain, run_training
 
     if task not in TASKS:
         raise ConfigError(f"--env {task!r}: allowed {', '.join(TASKS)}")
+    if scale not in SCALES:
+        raise ConfigError(f"--scale {scale!r}: allowed {', '.join(SCALES)}")
     out = Path(out or f"runs/reproduce-fetch-reward-{task}-{scale}")
     results = Path(results) if results is not None else out
     results.mkdir(parents=True, exist_ok=True)
     out.mkdir(parents=True, exist_ok=True)
     demo_episodes = demo_episodes or (8 if scale == "smoke" else 512)
+    eval_episodes = 4 if scale == "smoke" else 256
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
-    configs = {m: method_config(task, m, scale, seeds) for m in METHODS}  # every preset checked first
+    all_rows = methods(task)
+    unknown = sorted(set(rows or ()) - set(all_rows) - {"BC alone"})
+    if unknown:
+        raise ConfigError(f"--rows {unknown[0]!r}: allowed {', '.join(METHODS)}")
+    rows = {m: st for m, st in all_rows.items() if rows is None or m in rows}
+    warm_cfg = warm_start_config(task, scale, seeds)
+    configs = {st.run: stage_config(task, st, scale, seeds) for stages in rows.values() for st in stages}
     if not resume:
-        refuse_existing_runs(out, METHODS.values())
+        refuse_existing_runs(out, [WARM_START] + list(configs))
     start = time.perf_counter()
-    curves, methods = {}, {}
-    for i, (m, cfg) in enumerate(configs.items()):
-        run = out / METHODS[m]
-        say(f"[{i + 1}/{len(configs)}] {m}: {preset(task, m, scale).name}, {cfg.ppo.total_steps:,} steps x {seeds} "
-            f"seeds -> {run}")
-        t0 = time.perf_counter()
-        result = run_training(cfg, run, resume=resume and (run / "checkpoints").is_dir(), show_progress=show_progress)
-        metrics = read_metrics(run / "metrics.csv")
-        curves[m] = step_curves(metrics)
-        finals = [final_window(c) for c in curves[m]]
-        methods[m] = {
+    n_jobs = 1 + len(configs)
+    job = 1
+    warm_dir = out / WARM_START
+    if resume and (warm_dir / "pretrain.json").is_file() and (warm_dir / "checkpoints").is_dir():
+        warm = json.loads((warm_dir / "pretrain.json").read_text())
+        say(f"[1/{n_jobs}] warm start: kept {warm_dir}")
+    else:
+        say(f"[1/{n_jobs}] warm start: behaviour cloning + value pretraining + {warm_cfg.pretrain.dagger_rounds} "
+            f"DAgger rounds on {warm_cfg.reward.demo_episodes} demonstration episodes x {seeds} seeds -> {warm_dir}")
+        warm = run_pretrain(warm_cfg, warm_dir, show_progress=show_progress)
+    curves, methods_out, per_seed = {}, {}, {}
+    for m, stages in rows.items():
+        stage_curves, wall, train_wall, result, metrics = [], 0.0, 0.0, None, None
+        for st in stages:
+            job += 1
+            run, cfg = out / st.run, configs[st.run]
+            init = None if st.init_from is None else out / st.init_from
+            say(f"[{job}/{n_jobs}] {m}: {preset_path(task, st.stem, scale).name} {' '.join(st.overrides)}, "
+                f"{cfg.ppo.total_steps:,} steps x {seeds} seeds{f' from {init.name}' if init else ''} -> {run}")
+            t0 = time.perf_counter()
+            continuing = resume and (run / "checkpoints").is_dir() and any((run / "checkpoints").iterdir())
+            result = run_training(cfg, run, resume=continuing, show_progress=show_progress,
+                                  init_from=None if continuing else init)
+            metrics = read_metrics(run / "metrics.csv")
+            stage_curves.append(step_curves(metrics))
+            wall += time.perf_counter() - t0
+            train_wall += float(np.nanmax(metrics["wall_s"]))
+        curves[m] = _chain_curves(stage_curves) if len(stages) > 1 else stage_curves[0]
+        last = stage_curves[-1]  # the final window: the last stage's last 10%
+        finals = [final_window(c) for c in last]
+        per_seed[m] = finals
+        methods_out[m] = {
             "final_success": float(np.mean(finals)), "final_success_per_seed": finals,
+            "seed_spread": float(np.max(finals) - np.min(finals)),
             "final_episode_success": result.final_success,
-            "final_beta": float(np.mean([c["beta"][-1] for c in curves[m]])),
+            "final_beta": float(np.mean([c["beta"][-1] for c in last])),
             "entropy_start_end": [float(np.mean([c["entropy"][0] for c in curves[m]])),
                                   float(np.mean([c["entropy"][-1] for c in curves[m]]))],
             "disc_acc_policy_demo_last_active": _last_accuracies(curves[m]),
             "peak_success": float(np.mean([np.max(smooth(c["success"], max(1, len(c["success"]) // 30)))
                                            for c in curves[m]])),
-            "env_steps_per_seed": result.env_steps, "wall_s": round(time.perf_counter() - t0, 1),
-            # from the log: the training's own wall time, also when this call only resumed a finished run
-            "train_wall_s": round(float(np.nanmax(metrics["wall_s"])), 1),
+            "env_steps_per_seed": int(sum(configs[st.run].iterations * configs[st.run].ppo.batch_size
+                                          for st in stages)),
+            "wall_s": round(wall, 1), "train_wall_s": round(train_wall, 1),
             "paper_final_success": PAPER[task].get(m),
-            "preset": str(preset(task, m, scale).relative_to(CONFIGS.parent)),
+            "presets": [str(preset_path(task, st.stem, scale).relative_to(CONFIGS.parent)) for st in stages],
+            "overrides": [list(st.overrides) for st in stages],
+            "init_from": [st.init_from for st in stages],
         }
-        say(f"    final per-step success {methods[m]['final_success']:.3f} (last 10% of updates), final beta "
-            f"{methods[m]['final_beta']:.2f}, trained in {methods[m]['train_wall_s']:.0f} s")
-    demo = demonstrator_success(configs["RP V1"], demo_episodes)
+        say(f"    final per-step success {methods_out[m]['final_success']:.3f} (seeds "
+            f"{', '.join(f'{x:.3f}' for x in finals)}; last 10% of the last stage's updates), final beta "
+            f"{methods_out[m]['final_beta']:.2f}, trained in {train_wall:.0f} s")
+    bc_sampled = policy_step_success(warm_dir, eval_episodes, sample=True)
+    bc_mode = policy_step_success(warm_dir, eval_episodes, sample=False)
+    per_seed["BC alone"] = bc_sampled
+    methods_out["BC alone"] = {
+        "final_success": float(np.mean(bc_sampled)), "final_success_per_seed": bc_sampled,
+        "seed_spread": float(np.max(bc_sampled) - np.min(bc_sampled)),
+        "mode_success": float(np.mean(bc_mode)), "mode_success_per_seed": bc_mode, "eval_episodes": eval_episodes,
+        "pretrain": {k: v for k, v in warm.items() if not k.endswith("_per_seed") or k.startswith("dagger")},
+        "paper_final_success": None, "train_wall_s": warm.get("wall_s", math.nan),
+        "presets": [str(preset_path(task, "reward_warm", scale).relative_to(CONFIGS.parent))],
+    }
+    say(f"BC alone (the warm start): per-step success {methods_out['BC alone']['final_success']:.3f} sampled, "
+        f"{methods_out['BC alone']['mode_success']:.3f} with the mean action ({eval_episodes} episodes per seed)")
+    v1 = stage_config(task, all_rows["RP V1 appendix"][0], scale, seeds)
+    demo = demonstrator_success(v1, demo_episodes)
     say(f"rule player on the same protocol: per-step success {demo['step_success']:.3f} +- "
         f"{demo['step_success_se']:.3f}, final-step success {demo['final_success']:.3f} ({demo_episodes} episodes)")
-    idle = idle_success(configs["RP V1"], demo_episodes)
-    say(f"zero actions on the same protocol: per-step success {idle:.3f}")
-    flail = random_success(configs["RP V1"], demo_episodes)
-    say(f"uniform random actions on the same protocol: per-step success {flail:.3f}")
-    v1 = configs["RP V1"]
+    idle = idle_success(v1, demo_episodes)
+    flail = random_success(v1, demo_episodes)
+    say(f"zero actions / uniform random actions on the same protocol: per-step success {idle:.3f} / {flail:.3f}")
     summary = {
-        "command": f"jaxphase reproduce fetch-reward --env {task} --scale {scale} --seeds {seeds}",
+        "command": f"jaxphase reproduce fetch-reward --env {task} --scale {scale} --seeds {seeds}"
+                   + (f" --rows {','.join(rows)}" if len(rows) < len(all_rows) else ""),
         "env": f"fetch-{task}", "scale": scale, "seeds": seeds, "horizon": 50,
         "backend": v1.env.backend, "reward_form": v1.env.reward_form,
         "demonstrator_success": demo["step_success"], "demonstrator_success_se": demo["step_success_se"],
         "demonstrator_final_success": demo["final_success"], "demonstrator_episodes": demo_episodes,
         "paper_demonstrator_success": PAPER[task]["demonstrator"], "idle_success": idle,
-        "random_success": flail, "methods": methods, "wall_s": round(time.perf_counter() - start, 1),
-        "train_wall_s": round(sum(r["train_wall_s"] for r in methods.values()), 1),
+        "random_success": flail, "methods": methods_out,
+        "rp_v1_beats_by_more_than_the_seed_spread": spread_check(per_seed, "RP V1",
+                                                                 ("RP V2", "PPO (warm start)", "BC alone", "PPO")),
+        "wall_s": round(time.perf_counter() - start, 1),
+        "train_wall_s": round(sum(r["train_wall_s"] for r in methods_out.values()), 1),
         "machine": f"{platform.machine()}, {jax.device_count()} {jax.devices()[0].platform} device(s), "
                    f"{_cores()} cores, jax {jax.__version__}",
         "definitions": {
             "final_success": "mean per-step success (share of training steps with the object within 5 cm of the "
-                             "goal) over each seed's last 10% of PPO updates, then the mean over seeds",
+                             "goal) over each seed's last 10% of PPO updates (the chain: of its last stage), then "
+                             "the mean over seeds; BC alone: the warm start's policy, actions sampled as in "
+                             "training, eval_episodes episodes per seed",
+            "seed_spread": "max - min of final_success over seeds",
+            "rp_v1_beats_by_more_than_the_seed_spread": "per other row: RP V1's worst seed above that row's best",
             "peak_success": "the highest trailing mean (1/30 of the run) of per-step success, mean over seeds",
-            "wall_s": "this call's wall time (a --resume of finished runs only re-measures the rule player and the "
-                      "floors)",
-            "train_wall_s": "the methods' training wall time, from their logs",
+            "wall_s": "this call's wall time (a --resume of finished runs only re-measures the floors)",
+            "train_wall_s": "the rows' training wall time, from their logs (BC alone: the warm start's)",
             "final_beta": "beta at the end of training (1 = the sparse task alone; plain PPO counts as 1)",
             "idle_success": "per-step success of zero actions (nothing moves) over demonstrator_episodes episodes",
             "random_success": "per-step success of uniformly random actions in [-1, 1] over demonstrator_episodes "
                               "episodes",
-            "demonstrator_success": "per-step success of the rule player (demo_noise of the V1 preset) over "
-                                    "demonstrator_episodes episodes of the same env and horizon",
+            "demonstrator_success": "per-step success of the rule player over demonstrator_episodes episodes of the "
+                                    "same env and horizon",
         },
     }
     stem = f"fetch-reward-{task}" + ("-smoke" if scale == "smoke" else "")
     title = f"Fetch{'PickAndPlace' if task == 'pick-and-place' else 'Slide'} reward phasing, {scale} scale"
-    fig = figure(curves, demo["step_success"], results / f"{stem}.png", title, idle, flail)
+    fig = figure(curves, demo["step_success"], results / f"{stem}.png", title, idle, flail,
+                 bc=methods_out["BC alone"]["final_success"])
     path = results / f"{stem}.json"
     path.write_text(json.dumps(summary, indent=1))
     return Reproduction(summary, fig, path)
 
 
 def format_summary(summary: dict) -> str:
-    lines = [f"{'method':<8} {'final success':>14} {'peak':>7} {'final beta':>11} {'paper':>7} {'train s':>8}"]
+    lines = [f"{'method':<18} {'final success':>14} {'per seed':>16} {'peak':>7} {'final beta':>11} {'paper':>7} "
+             f"{'train s':>8}"]
     for m, r in summary["methods"].items():
-        paper = f"{r['paper_final_success']:.3f}" if r["paper_final_success"] is not None else "-"
-        lines.append(f"{m:<8} {r['final_success']:>14.3f} {r['peak_success']:>7.3f} {r['final_beta']:>11.2f} "
-                     f"{paper:>7} {r['train_wall_s']:>8.0f}")
-    lines.append(f"{'rule':<8} {summary['demonstrator_success']:>14.3f} {'':>7} {'':>11} "
+        paper = f"{r['paper_final_success']:.3f}" if r.get("paper_final_success") is not None else "-"
+        seeds = ", ".join(f"{x:.3f}" for x in r["final_success_per_seed"])
+        peak = f"{r['peak_success']:.3f}" if "peak_success" in r else "-"
+        beta = f"{r['final_beta']:.2f}" if "final_beta" in r else "-"
+        lines.append(f"{m:<18} {r['final_success']:>14.3f} {seeds:>16} {peak:>7} {beta:>11} {paper:>7} "
+                     f"{r['train_wall_s']:>8.0f}")
+    lines.append(f"{'rule player':<18} {summary['demonstrator_success']:>14.3f} {'':>16} {'':>7} {'':>11} "
                  f"{summary['paper_demonstrator_success']:>7.3f}")
-    lines.append(f"{'zero act':<8} {summary['idle_success']:>14.3f}")
-    if "random_success" in summary:
-        lines.append(f"{'random':<8} {summary['random_success']:>14.3f}")
+    lines.append(f"{'zero actions':<18} {summary['idle_success']:>14.3f}")
+    lines.append(f"{'random actions':<18} {summary['random_success']:>14.3f}")
+    checks = summary.get("rp_v1_beats_by_more_than_the_seed_spread", {})
+    if checks:
+        lines.append("RP V1 above, by more than the seed spread: " +
+                     ", ".join(f"{k} {'yes' if v else 'no'}" for k, v in checks.items()))
     return "\n".join(lines)

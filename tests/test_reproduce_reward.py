@@ -11,7 +11,7 @@ import pytest
 from jaxphase.cli import main
 from jaxphase.config import config_to_dict, load_config
 from jaxphase.logs import read_metrics
-from jaxphase.reproduce_reward import METHODS, preset, reproduce_fetch_reward
+from jaxphase.reproduce_reward import METHODS, methods, preset, preset_path, reproduce_fetch_reward
 
 
 def _flat(tree, prefix=""):
@@ -79,25 +79,62 @@ def test_demos_command_writes_a_file_that_training_checks(tmp_path, capsys):
     assert "reward.variant='linear' is out of range" in capsys.readouterr().err
 
 
-def test_reproduce_fetch_reward_smoke_writes_figure_json_and_phases_to_beta_one(tmp_path):
+def test_reproduce_fetch_reward_smoke_writes_every_row_figure_and_json(tmp_path):
     rep = reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs", results=tmp_path,
                                  show_progress=False)
     s = json.loads(rep.json.read_text())
-    assert set(s["methods"]) == set(METHODS) == {"RP V1", "RP V2", "PPO"}
+    assert set(s["methods"]) == set(METHODS) == {"RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO",
+                                                 "authors' chain", "BC alone"}
+    rows = methods("pick-and-place")
     for m, r in s["methods"].items():
         assert 0.0 <= r["final_success"] <= 1.0 and len(r["final_success_per_seed"]) == 2
+        if m == "BC alone":
+            assert r["pretrain"]["bc_steps"] == 20 and len(r["pretrain"]["dagger_step_success"]) == 2
+            continue
         assert r["final_beta"] == 1.0  # smoke: beta reaches 1 within the run; PPO counts as 1
-        metrics = read_metrics(tmp_path / "runs" / METHODS[m] / "metrics.csv")
-        assert np.all(np.isfinite(metrics["loss"]))
-        if m != "PPO":
-            assert np.isfinite(metrics["dense_reward"]).all() and np.nanmax(metrics["disc_acc_demo"]) <= 1.0
-            assert (tmp_path / "runs" / METHODS[m] / "demonstrations.npz").is_file()
+        for st in rows[m]:
+            metrics = read_metrics(tmp_path / "runs" / st.run / "metrics.csv")
+            assert np.all(np.isfinite(metrics["loss"]))
+            if "ppo" not in st.run:
+                assert np.isfinite(metrics["dense_reward"]).all() and np.nanmax(metrics["disc_acc_demo"]) <= 1.0
+                assert (tmp_path / "runs" / st.run / "demonstrations.npz").is_file()
+    # The warm rows start from the one warm start; the chain's stages from each other, at the authors' w.
+    for st in rows["RP V1"] + rows["RP V2"] + rows["PPO (warm start)"]:
+        note = json.loads((tmp_path / "runs" / st.run / "init_from.json").read_text())
+        assert note["init_from"].endswith("warm-start") and note["checkpoint"] == 0
+    chain = rows["authors' chain"]
+    assert [st.overrides for st in chain] == [("reward.w_init=1.0",), ("reward.w_init=0.55",), ("reward.w_init=0.15",)]
+    assert json.loads((tmp_path / "runs" / chain[2].run / "init_from.json").read_text())["init_from"].endswith(chain[1].run)
     assert 0.25 < s["demonstrator_success"] < 0.5  # the rule player: about 0.36 per step (spec)
     assert 0.0 <= s["idle_success"] < 0.1  # zero actions: only goals that start at the cube
     assert 0.0 <= s["random_success"] < 0.1  # flailing: goals that start at the cube, and lucky pushes
+    assert set(s["rp_v1_beats_by_more_than_the_seed_spread"]) == {"RP V2", "PPO (warm start)", "BC alone", "PPO"}
     assert s["command"].startswith("jaxphase reproduce fetch-reward --env pick-and-place")
     img = imageio.imread(rep.figure)
     assert img.ndim == 3 and img.shape[0] > 400
     with pytest.raises(Exception, match="already holds runs"):
         reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs", results=tmp_path,
                                show_progress=False)
+    with pytest.raises(Exception, match="--rows 'RP V3'"):
+        reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs2", show_progress=False,
+                               rows=("RP V3",))
+
+
+@pytest.mark.parametrize("task", ["pick-and-place", "slide"])
+def test_authors_and_warm_presets_differ_from_ours_only_in_their_listed_keys(task):
+    ours = load_config(preset(task, "RP V1", "cpu"))
+    authors = load_config(preset_path(task, "reward_authors", "cpu"))
+    w = 0.15 if task == "pick-and-place" else 0.25
+    demos = 1536 if task == "pick-and-place" else 1024
+    assert _diff(ours, authors) == {
+        "network.shared": False, "network.init_log_std": 0.0, "ppo.num_minibatches": 1, "ppo.learning_rate": 7e-5,
+        "ppo.ent_coef": 0.001, "ppo.max_grad_norm": 10.0, "ppo.normalize_observations": False,
+        "reward.disc_learning_rate": 7e-5, "reward.disc_epochs": 4, "reward.demo_episodes": demos,
+        "reward.w_init": w, "reward.alpha": 0.015, "reward.update_every": 40, "reward.late_alpha": 0.01}
+    warm = load_config(preset_path(task, "reward_warm", "cpu"))
+    changed = _diff(authors, warm)
+    assert changed.pop("ppo.normalize_observations") is True
+    assert set(changed) == {"pretrain.bc_steps", "pretrain.value_steps", "pretrain.log_std", "pretrain.dagger_rounds",
+                            "pretrain.dagger_episodes", "pretrain.dagger_steps"}
+    paper = load_config(preset_path(task, "reward_authors", "paper"))
+    assert (paper.reward.update_every, paper.ppo.total_steps) == (200, 6_100_000)

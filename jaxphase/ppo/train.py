@@ -43,6 +43,10 @@ class Trainer:
     action_spec: Any
     algorithm: Algorithm
     demonstrations: Any = None  # reward phasing: the `Demonstrations` its discriminator trains against
+    # chunk with the algorithm's shared arrays as an argument: jit(vmap(chunk_shared, in_axes=(0, None)))
+    # gives every seed the same single copy (the driver's way; `chunk` closes over them instead)
+    chunk_shared: Callable[[TrainState, Any], tuple[TrainState, dict]] | None = None
+    optimizer: Any = None
 
 
 def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
@@ -112,7 +116,7 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
             update_minibatch, (params, opt_state, stats, schedule), shuffled)
         return (params, opt_state, stats, schedule, data), metrics
 
-    def iteration(state: TrainState) -> tuple[TrainState, dict]:
+    def iteration(state: TrainState, shared: Any = algo.shared) -> tuple[TrainState, dict]:
         rng, k_roll, k_upd = jax.random.split(state.rng, 3)
         # The hooks' keys: apart from the three above and from everything drawn from them.
         k_relabel, k_post = jax.random.split(jax.random.fold_in(state.rng, 3))
@@ -120,6 +124,9 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
         env_state, episodes, schedule, tr, finished = rollout(model, state.env_state, state.episodes,
                                                               state.schedule, k_roll)
         schedule, schedule_metrics = algo.update_schedule(schedule, finished)
+        if algo.pre_relabel is not None:  # e.g. the discriminator trained on this rollout before it labels it
+            schedule, pre_metrics = algo.pre_relabel(schedule, tr, model, jax.random.fold_in(k_post, 1), shared)
+            schedule_metrics = {**schedule_metrics, **pre_metrics}
         if algo.relabel is not None:  # the discriminator's reward, with the stats it was trained with
             tr, relabel_metrics = algo.relabel(schedule, tr, model, k_relabel)
             schedule_metrics = {**schedule_metrics, **relabel_metrics}
@@ -141,7 +148,7 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
             jax.random.split(k_upd, p.update_epochs)
         )
         if algo.post_update is not None:
-            schedule, post_metrics = algo.post_update(schedule, tr, (params, stats), k_post)
+            schedule, post_metrics = algo.post_update(schedule, tr, (params, stats), k_post, shared)
             schedule_metrics = {**schedule_metrics, **post_metrics}
         done = finished["done"]
         n = done.sum()
@@ -168,15 +175,20 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
         # same program runs under lax.map). Initialisation runs once, so the sequential map costs nothing.
         return jax.lax.map(init, keys)
 
+    def chunk_shared(state: TrainState, shared: Any) -> tuple[TrainState, dict]:
+        return jax.lax.scan(lambda s, _: iteration(s, shared), state, None, length=cfg.run.chunk_iterations)
+
     def chunk(state: TrainState) -> tuple[TrainState, dict]:
-        return jax.lax.scan(lambda s, _: iteration(s), state, None, length=cfg.run.chunk_iterations)
+        # algo.shared closed over: fine for tests and small sizes; the driver passes it as an argument.
+        return chunk_shared(state, algo.shared)
 
     def train(key: jax.Array) -> tuple[TrainState, dict]:
         state = init(key)
         n_chunks = -(-cfg.iterations // cfg.run.chunk_iterations)
         return jax.lax.scan(lambda s, _: iteration(s), state, None, length=n_chunks * cfg.run.chunk_iterations)
 
-    return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec, algo, demonstrations)
+    return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec, algo, demonstrations,
+                   chunk_shared, optimizer)
 
 
 def demonstrations_for(cfg: TrainConfig, raw_env: Any, spec: Any):

@@ -1,11 +1,14 @@
 """Reward phasing as an `Algorithm` of the PPO loop: dense AIRL reward blended in, then phased out.
 
-Per iteration: the rollout (the policy acts alone), `relabel` adds the discriminator's dense reward with
+Per iteration: the rollout (the policy acts alone), (with `reward.disc_update: before_reward`, the authors'
+order: the discriminator's update on this rollout first), `relabel` adds the discriminator's dense reward with
 the schedule's weight to the target reward before GAE, PPO updates the policy with the learning rate and
 entropy coefficient of the current phase, then `post_update` trains the discriminator on that rollout
 against demonstration transitions (until beta = 1) and counts the update in the schedule. The
-discriminator's parameters, its optimiser state, the phase and the demonstrations live in
-`TrainState.schedule`, so a vmap over seeds gives each seed its own discriminator and beta.
+discriminator's parameters, its optimiser state, the phase and (with `reward.disc_replay`) a replay of
+past policy rollouts live in `TrainState.schedule`, so a vmap over seeds gives each seed its own
+discriminator and beta. The demonstrations are the algorithm's `shared` arrays: one copy given to every
+seed's iteration (the driver passes them unbatched to the vmapped chunk), not a copy per seed.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ class RewardState:
     phase: phase.RewardPhase
     disc_params: Any
     disc_opt_state: Any
-    demos: dict  # obs, action, next_obs, terminal: (M, ...) arrays
+    replay: Any = None  # reward.disc_replay > 0: {DISC_FIELDS: (K, batch, ...)} past policy rollouts
 
 
 def reward_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: ActionSpec,
@@ -60,7 +63,10 @@ def reward_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: 
         dummy = {"obs": jnp.zeros((obs_size,)), "action": jnp.zeros((act_size,)), "next_obs": jnp.zeros((obs_size,)),
                  "terminal": jnp.zeros(())}
         params = disc.init(key, dummy, jnp.zeros(()))
-        return RewardState(phase.init_phase(), params, disc_optimizer.init(params), demos)
+        replay = None
+        if r.disc_replay:
+            replay = {k: jnp.zeros((r.disc_replay, p.batch_size) + v.shape) for k, v in dummy.items()}
+        return RewardState(phase.init_phase(), params, disc_optimizer.init(params), replay)
 
     def relabel(schedule: RewardState, tr: dict, model, key: jax.Array) -> tuple[dict, dict]:
         batch = normalised(model, {k: tr[k] for k in DISC_FIELDS})
@@ -72,23 +78,35 @@ def reward_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: 
         return {**tr, "reward": reward}, {"dense_reward": dense.mean(), "w": w,
                                           "blended_reward": reward.mean()}
 
-    def train_discriminator(schedule: RewardState, tr: dict, model, key: jax.Array) -> tuple[RewardState, dict]:
+    def train_discriminator(schedule: RewardState, tr: dict, model, key: jax.Array,
+                            demos: dict) -> tuple[RewardState, dict]:
         flat = jax.tree.map(lambda x: x.reshape((p.batch_size,) + x.shape[2:]), {k: tr[k] for k in DISC_FIELDS})
-        flat = {**normalised(model, flat), "log_pi": log_pi(model, flat)}
+        replay = schedule.replay
+        if replay is not None:  # the newest rollout replaces the oldest; draw from all filled slots
+            slot = schedule.phase.updates % r.disc_replay
+            replay = jax.tree.map(lambda buf, x: buf.at[slot].set(x), replay, flat)
+            filled = jnp.minimum(schedule.phase.updates + 1, r.disc_replay)
+            pool = jax.tree.map(lambda buf: buf.reshape((r.disc_replay * p.batch_size,) + buf.shape[2:]), replay)
         m = demos["obs"].shape[0]
 
         def epoch(carry, k):
             params, opt_state = carry
             k_perm, k_demo = jax.random.split(k)
-            perm = jax.random.permutation(k_perm, p.batch_size).reshape(r.disc_minibatches, per_mb)
+            if replay is None:
+                idx_pol = jax.random.permutation(k_perm, p.batch_size).reshape(r.disc_minibatches, per_mb)
+                pol = jax.tree.map(lambda x: x[idx_pol], flat)
+            else:
+                idx_pol = jax.random.randint(k_perm, (r.disc_minibatches, per_mb), 0, filled * p.batch_size)
+                pol = jax.tree.map(lambda x: x[idx_pol], pool)
+            pol = {**normalised(model, pol), "log_pi": log_pi(model, pol)}
             idx = jax.random.randint(k_demo, (r.disc_minibatches, per_mb), 0, m)
-            demo = {f: schedule.demos[f][idx] for f in DISC_FIELDS}
+            demo = {f: demos[f][idx] for f in DISC_FIELDS}
             demo = {**normalised(model, demo), "log_pi": log_pi(model, demo)}
-            pol = jax.tree.map(lambda x: x[perm], flat)
 
             def step(c, mbs):
                 prm, st = c
-                prm, st, met = irl.update(disc, disc_optimizer, prm, st, mbs[0], mbs[1])
+                prm, st, met = irl.update(disc, disc_optimizer, prm, st, mbs[0], mbs[1], r.disc_label_smoothing,
+                                          r.disc_grad_penalty)
                 return (prm, st), met
 
             (params, opt_state), met = jax.lax.scan(step, (params, opt_state), (pol, demo))
@@ -96,19 +114,34 @@ def reward_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: 
 
         (params, opt_state), met = jax.lax.scan(epoch, (schedule.disc_params, schedule.disc_opt_state),
                                                 jax.random.split(key, r.disc_epochs))
-        return schedule.replace(disc_params=params, disc_opt_state=opt_state), {k: v.mean() for k, v in met.items()}
+        return (schedule.replace(disc_params=params, disc_opt_state=opt_state, replay=replay),
+                {k: v.mean() for k, v in met.items()})
 
-    def post_update(schedule: RewardState, tr: dict, model, key: jax.Array) -> tuple[RewardState, dict]:
+    def discriminator_step(schedule: RewardState, tr: dict, model, key: jax.Array,
+                           demos: dict) -> tuple[RewardState, dict]:
         active = phase.beta(schedule.phase, r) < 1.0
-        trained, met = train_discriminator(schedule, tr, model, key)
+        trained, met = train_discriminator(schedule, tr, model, key, demos)
         # Stopped at beta = 1: the trained copy is dropped (under a vmap over seeds both branches run anyway).
         keep = lambda a, b: jax.tree.map(lambda x, y: jnp.where(active, x, y), a, b)
         schedule = schedule.replace(disc_params=keep(trained.disc_params, schedule.disc_params),
-                                    disc_opt_state=keep(trained.disc_opt_state, schedule.disc_opt_state))
+                                    disc_opt_state=keep(trained.disc_opt_state, schedule.disc_opt_state),
+                                    replay=trained.replay)
         met = {k: jnp.where(active, v, jnp.nan) for k, v in met.items()}
+        return schedule, {**met, "disc_active": active.astype(jnp.float32)}
+
+    before = r.disc_update == "before_reward"
+
+    def pre_relabel(schedule: RewardState, tr: dict, model, key: jax.Array,
+                    demos: dict) -> tuple[RewardState, dict]:
+        return discriminator_step(schedule, tr, model, key, demos)
+
+    def post_update(schedule: RewardState, tr: dict, model, key: jax.Array,
+                    demos: dict) -> tuple[RewardState, dict]:
+        met = {}
+        if not before:
+            schedule, met = discriminator_step(schedule, tr, model, key, demos)
         new_phase = phase.advance(schedule.phase, r)
-        return schedule.replace(phase=new_phase), {**met, "beta": phase.beta(new_phase, r),
-                                                   "disc_active": active.astype(jnp.float32)}
+        return schedule.replace(phase=new_phase), {**met, "beta": phase.beta(new_phase, r)}
 
     def hyperparameters(schedule: RewardState) -> dict:
         return phase.hyperparameters(schedule.phase, r, p)
@@ -119,4 +152,5 @@ def reward_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: 
 
     return Algorithm(init_schedule=init_schedule, behaviour=policy_behaviour(policy_fn, spec), loss=loss,
                      update_schedule=lambda schedule, finished: (schedule, {}), relabel=relabel,
-                     post_update=post_update, hyperparameters=hyperparameters, needs_next_obs=True)
+                     post_update=post_update, hyperparameters=hyperparameters, needs_next_obs=True, shared=demos,
+                     pre_relabel=pre_relabel if before else None)

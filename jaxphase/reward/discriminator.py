@@ -69,9 +69,26 @@ def dense_reward(logit: jax.Array, log_pi: jax.Array | None = None, form: str = 
     raise ValueError(f"reward.irl_reward={form!r}: allowed {', '.join(IRL_REWARDS)}")
 
 
-def loss(logit_policy: jax.Array, logit_demo: jax.Array) -> jax.Array:
-    """-E_policy[log(1 - D)] - E_demo[log D], D = sigmoid(logit)."""
-    return jnp.mean(jax.nn.softplus(logit_policy)) + jnp.mean(jax.nn.softplus(-logit_demo))
+def loss(logit_policy: jax.Array, logit_demo: jax.Array, label_smoothing: float = 0.0) -> jax.Array:
+    """-E_policy[log(1 - D)] - E_demo[log D], D = sigmoid(logit); with label smoothing eps the targets are
+    1 - eps for demonstrations and eps for the policy (each side also pays eps x the other label's loss)."""
+    e = label_smoothing
+    policy_side = (1.0 - e) * jax.nn.softplus(logit_policy) + e * jax.nn.softplus(-logit_policy)
+    demo_side = (1.0 - e) * jax.nn.softplus(-logit_demo) + e * jax.nn.softplus(logit_demo)
+    return jnp.mean(policy_side) + jnp.mean(demo_side)
+
+
+def gradient_penalty(logit_fn, batch: dict) -> jax.Array:
+    """E ||d logit / d (obs, next_obs)||^2 over `batch` (R1 of Mescheder et al. 2018 when it holds the
+    demonstrations); `logit_fn(transition)` is the logit of one transition (no batch axis). The penalty keeps
+    the logit smooth, so the discriminator cannot separate the two sides by a sharp edge in state space."""
+
+    def one(tr: dict) -> jax.Array:
+        g_obs, g_next = jax.grad(lambda o, n: logit_fn({**tr, "obs": o, "next_obs": n}), argnums=(0, 1))(
+            tr["obs"], tr["next_obs"])
+        return jnp.sum(g_obs**2) + jnp.sum(g_next**2)
+
+    return jnp.mean(jax.vmap(one)(batch))
 
 
 def accuracy(logit_policy: jax.Array, logit_demo: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -80,14 +97,21 @@ def accuracy(logit_policy: jax.Array, logit_demo: jax.Array) -> tuple[jax.Array,
 
 
 def update(disc: Discriminator, optimizer: optax.GradientTransformation, params, opt_state,
-           policy: dict, demo: dict) -> tuple[object, object, dict]:
+           policy: dict, demo: dict, label_smoothing: float = 0.0,
+           grad_penalty: float = 0.0) -> tuple[object, object, dict]:
     """One gradient step on a policy minibatch and a demo minibatch (each: the batch fields + `log_pi`)."""
 
     def objective(prm):
         lp = disc.apply(prm, policy, policy["log_pi"])
         ld = disc.apply(prm, demo, demo["log_pi"])
         acc_p, acc_d = accuracy(lp, ld)
-        return loss(lp, ld), {"disc_acc_policy": acc_p, "disc_acc_demo": acc_d}
+        value = loss(lp, ld, label_smoothing)
+        metrics = {"disc_acc_policy": acc_p, "disc_acc_demo": acc_d}
+        if grad_penalty > 0.0:
+            gp = gradient_penalty(lambda tr: disc.apply(prm, tr, tr["log_pi"]), demo)
+            value = value + grad_penalty * gp
+            metrics["disc_grad_penalty"] = gp
+        return value, metrics
 
     (value, metrics), grads = jax.value_and_grad(objective, has_aux=True)(params)
     updates, opt_state = optimizer.update(grads, opt_state, params)

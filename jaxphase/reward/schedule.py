@@ -1,6 +1,6 @@
 """The reward-phasing schedule and blend: pure functions of a small state, applied once per PPO update.
 
-beta starts at 0 and grows by alpha every `update_every` PPO updates; from `late_beta` on (when
+beta starts at 1 - `w_init` (0 by default: the appendix) and grows by alpha every `update_every` PPO updates; from `late_beta` on (when
 `late_phase`) by `late_alpha`, and the learning rate and entropy coefficient switch to their late values
 (appendix A.2: "after 75% of reward phasing"). beta is kept as two integer counts of advances (early and
 late), so that it lands on the thresholds and on 1 without float drift. The weight of the dense reward is
@@ -31,7 +31,8 @@ def init_phase() -> RewardPhase:
 
 
 def beta(state: RewardPhase, cfg: RewardConfig) -> jax.Array:
-    b = cfg.alpha * state.early.astype(jnp.float32) + cfg.late_alpha * state.late.astype(jnp.float32)
+    """1 - w_init (0 by default) plus the advances so far, landing exactly on 1."""
+    b = (1.0 - cfg.w_init) + cfg.alpha * state.early.astype(jnp.float32) + cfg.late_alpha * state.late.astype(jnp.float32)
     return jnp.where(b >= 1.0 - _EPS, 1.0, b)
 
 

@@ -1,0 +1,64 @@
+# Reward phasing V1 on FetchPickAndPlace with the settings of the authors' released code
+# (../shared/spec/authors-code.md, "Reward phasing, Fetch"), at CPU scale. Every difference from reward_cpu.yaml
+# is its own key:
+#   network.shared false, network.init_log_std 0.0     separate actor and critic (256, 256, 256) tanh, log-std 0
+#   ppo.num_minibatches 1 (4 full-batch epochs), ppo.ent_coef 0.001, ppo.learning_rate 0.00007,
+#   ppo.max_grad_norm 10, ppo.normalize_observations false (raw observations)
+#   reward.disc_learning_rate 0.00007, reward.disc_epochs 4 (4 Adam steps of 1,024 + 1,024 per PPO update)
+#   reward.demo_episodes 1536 (76,800 transitions)
+#   reward.w_init 0.15: the released run's start (the last stage of a chain; `jaxphase reproduce fetch-reward`
+#     runs the chain w = 1, then 0.55, then 0.15 as three stages joined by --init-from)
+#   the w schedule: -0.015 while w > 0.25 (alpha, late_beta 0.75), else -0.01 (late_alpha), with no change of
+#     lr or entropy (late_learning_rate = learning_rate, late_ent_coef = ent_coef)
+#   CPU scale (wall time only): every 40 PPO updates (theirs: 200), 614,400 steps per seed, 2 seeds.
+# The authors train the discriminator on a rollout before its reward is computed: `reward.disc_update:
+# before_reward`; this preset keeps ours (after the PPO update, on the same rollout), the order its measured
+# rows ran with (docs/results.md). Not keyed (differs and stays): the authors squash actions with tanh (ours: a
+# Gaussian the env clips).
+method: reward
+env:
+  name: fetch-pick-and-place
+  horizon: 50
+  backend: auto
+  reward_form: paper
+network:
+  hidden: [256, 256, 256]
+  activation: tanh
+  shared: false
+  init_log_std: 0.0
+ppo:
+  total_steps: 614_400
+  num_envs: 32
+  unroll_length: 32
+  num_minibatches: 1
+  update_epochs: 4
+  gamma: 0.98
+  gae_lambda: 0.95
+  learning_rate: 0.00007
+  clip_eps: 0.2
+  ent_coef: 0.001
+  vf_coef: 0.5
+  max_grad_norm: 10.0
+  normalize_observations: false
+reward:
+  variant: constant
+  discriminator: airl
+  disc_hidden: [128, 128]
+  disc_learning_rate: 0.00007
+  disc_epochs: 4
+  disc_minibatches: 1
+  demo_episodes: 1536
+  demo_noise: 0.0
+  w_init: 0.15
+  alpha: 0.015
+  update_every: 40
+  late_phase: true
+  late_beta: 0.75
+  late_alpha: 0.01
+  late_learning_rate: 0.00007
+  late_ent_coef: 0.001
+run:
+  seed: 0
+  seeds: 2
+  chunk_iterations: 25
+  checkpoint_every: 4
