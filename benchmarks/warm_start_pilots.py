@@ -26,7 +26,7 @@ NO_DAGGER = ["pretrain.dagger_rounds=0"]
 VARIANTS = {
     "bc raw obs": NO_DAGGER + ["ppo.normalize_observations=false", "pretrain.log_std=-1.0"],
     "bc normalised 6000 steps": NO_DAGGER + ["pretrain.bc_steps=6000", "pretrain.value_steps=0"],
-    "bc + 4 dagger rounds": ["pretrain.dagger_episodes=256"],
+    "bc + 4 dagger rounds": ["pretrain.value_steps=0", "pretrain.dagger_episodes=256"],
 }
 
 
