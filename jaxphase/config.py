@@ -17,6 +17,7 @@ from envs.pyflags.config import PyFlagsConfig
 
 _GAME = PyFlagsConfig()  # the game's defaults are defined once, there
 ENV_NAMES = ("pyflags", "pyflags-reach", "fetch-pick-and-place", "fetch-slide")
+PYFLAGS_ACTION_SPACES = ("appendix", "unit")  # as envs.pyflags.config.ACTION_BOUNDS
 FETCH_BACKENDS = ("auto", "mujoco", "mjx")  # as envs.fetch.config.BACKENDS (not imported: it loads mujoco)
 FETCH_REWARD_FORMS = ("gymnasium", "paper")
 ACTIVATIONS = ("tanh", "relu")
@@ -77,9 +78,11 @@ class EnvConfig:
     map_file: str = _GAME.map_file
     backend: str = "auto"
     reward_form: str = "gymnasium"
+    action_space: str = "appendix"  # PyFlags: "appendix" ([-1,1] x [0,1] x fire >= 0.5) or "unit" (Brax's [-1,1]^3)
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         name=(lambda v: v in ENV_NAMES, f"one of {', '.join(ENV_NAMES)}"),
+        action_space=(lambda v: v in PYFLAGS_ACTION_SPACES, f"one of {', '.join(PYFLAGS_ACTION_SPACES)}"),
         horizon=(_positive, "an integer >= 1"),
         reload_steps=(lambda v: v >= 0, "an integer >= 0"),
         respawn_min=(_positive, "an integer >= 1"),
@@ -448,6 +451,9 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
     if t.imitation_steps == "all" and t.bc_target != "rule":
         raise ConfigError(f"temporal.imitation_steps='all' labels the RL policy's steps with the rule action: it "
                           f"needs temporal.bc_target='rule', got {t.bc_target!r}")
+    if cfg.method in ("temporal", "reward") and cfg.env.action_space != "appendix" and cfg.env.name.startswith("pyflags"):
+        raise ConfigError(f"env.action_space={cfg.env.action_space!r}: method={cfg.method} needs 'appendix' (the rule "
+                          f"demonstrator acts in the appendix's convention); 'unit' is for method=ppo")
     if cfg.method == "temporal" and cfg.env.name != "pyflags":
         raise ConfigError(f"method=temporal needs env.name=pyflags (the env with a demonstrator), got {cfg.env.name!r}")
     if cfg.method == "reward" and cfg.env.name not in DEMONSTRATOR_ENVS:

@@ -35,6 +35,7 @@ class ActionSpec:
 
 PYFLAGS_ACTIONS = ActionSpec(low=(-1.0, 0.0), high=(1.0, 1.0), n_binary=1)
 FETCH_ACTIONS = ActionSpec(low=(-1.0,) * 4, high=(1.0,) * 4, n_binary=0)
+UNIT3_ACTIONS = ActionSpec(low=(-1.0,) * 3, high=(1.0,) * 3, n_binary=0)  # PyFlags with env.action_space="unit"
 
 
 def sample(key: jax.Array, means, log_std, logits) -> jax.Array:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from envs.pyflags import PyFlags, PyFlagsConfig, PyFlagsReach
 
 from jaxphase.config import EnvConfig
-from jaxphase.distributions import FETCH_ACTIONS, PYFLAGS_ACTIONS, ActionSpec
+from jaxphase.distributions import FETCH_ACTIONS, PYFLAGS_ACTIONS, UNIT3_ACTIONS, ActionSpec
 
 
 def make_env(cfg: EnvConfig) -> tuple[object, ActionSpec]:
@@ -20,9 +20,11 @@ def make_env(cfg: EnvConfig) -> tuple[object, ActionSpec]:
     game = PyFlagsConfig(
         horizon=cfg.horizon, reload_steps=cfg.reload_steps, respawn_min=cfg.respawn_min,
         respawn_max=cfg.respawn_max, opponent_noise=cfg.opponent_noise, map_file=cfg.map_file,
+        action_space=cfg.action_space,
     )
+    spec = UNIT3_ACTIONS if cfg.action_space == "unit" else PYFLAGS_ACTIONS
     if cfg.name == "pyflags":
-        return PyFlags(game), PYFLAGS_ACTIONS
+        return PyFlags(game), spec
     if cfg.name == "pyflags-reach":
-        return PyFlagsReach(game), PYFLAGS_ACTIONS
+        return PyFlagsReach(game), spec
     raise ValueError(f"env.name={cfg.name!r}: unknown environment")

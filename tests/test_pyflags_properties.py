@@ -63,6 +63,10 @@ def test_state_stays_well_formed(seed, start_pos, carried, acts):
         dist = np.hypot(gap[..., 0], gap[..., 1])
         assert (dist[alive] >= 25.0 - 1e-3).all()
 
+    # Two live tanks overlap only while one of them is a ghost.
+    solid = alive.all(axis=-1) & ~games.ghost.any(axis=-1)
+    assert (np.linalg.norm(pos[:, 1] - pos[:, 0], axis=-1)[solid] >= 50.0 - 1e-3).all()
+
     # Each flag is in exactly one place: with a live carrier (at its position) or lying in the arena.
     for c in range(2):
         carried_c = games.flag_carried[:, c]

@@ -116,7 +116,8 @@ def test_respawn_100_to_200_steps_after_death_at_own_base():
         draw = int(dynamics.step_draws(game.key, died, CFG).respawn_delay[1])
         assert back - died == draw and 100 <= draw <= 200
         np.testing.assert_allclose(s.pos[back, 1], [740.0, 740.0])
-        assert s.alive[back, 1] and s.ghost[back, 1] and not s.alive[back - 1, 1]
+        assert s.alive[back, 1] and not s.alive[back - 1, 1]
+        assert not s.ghost[back, 1]  # blue is far from red's base: no ghost (tests/test_pyflags_collisions.py)
         delays.append(draw)
     # The delay draw itself covers exactly the integers 100..200.
     keys = jax.random.split(jax.random.PRNGKey(1), 20000)

@@ -24,6 +24,13 @@ STACK = 4
 
 DEFAULT_MAP = "default"
 
+# Action conventions, as (low, high) of (angular, linear, fire). "appendix": the game's own (fire when
+# >= 0.5); "unit": Brax's [-1, 1]^3, mapped to the game's by linear = (a + 1) / 2 and fire when a >= 0.
+ACTION_BOUNDS = {
+    "appendix": ((-1.0, 0.0, 0.0), (1.0, 1.0, 1.0)),
+    "unit": ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0)),
+}
+
 
 @dataclasses.dataclass(frozen=True)
 class PyFlagsConfig:
@@ -36,6 +43,7 @@ class PyFlagsConfig:
     bullet_slots: int = 16
     opponent_noise: float = 0.0
     map_file: str = DEFAULT_MAP
+    action_space: str = "appendix"
 
     def __post_init__(self) -> None:
         def need(ok: bool, field: str, allowed: str) -> None:
@@ -54,6 +62,11 @@ class PyFlagsConfig:
         )
         need(isinstance(self.bullet_slots, int) and self.bullet_slots >= 1, "bullet_slots", "an integer >= 1")
         need(0.0 <= float(self.opponent_noise) <= 1.0, "opponent_noise", "a number in [0, 1]")
+        need(
+            isinstance(self.action_space, str) and self.action_space in ACTION_BOUNDS,
+            "action_space",
+            " or ".join(repr(k) for k in ACTION_BOUNDS),
+        )
 
     def simulated_slots(self, width: float, height: float) -> int:
         """Bullet slots the simulator needs: never more than can be in flight at once.

@@ -94,6 +94,17 @@ def sanitize_actions(actions: jax.Array) -> tuple[jax.Array, jax.Array, jax.Arra
     return jnp.clip(a[..., 0], -1.0, 1.0), jnp.clip(a[..., 1], 0.0, 1.0), a[..., 2] >= 0.5
 
 
+def unit_to_appendix(action: jax.Array) -> jax.Array:
+    """(..., 3) action in Brax's [-1, 1]^3 -> the game's (angular, linear, fire) convention.
+
+    NaN counts as 0 and values are clipped to [-1, 1] first; then linear = (a + 1) / 2, fire = 1 where a >= 0.
+    """
+    a = jnp.clip(jnp.where(jnp.isnan(action), 0.0, action), -1.0, 1.0)
+    linear = (a[..., 1] + 1.0) * 0.5
+    fire = jnp.where(a[..., 2] >= 0.0, 1.0, 0.0).astype(a.dtype)
+    return jnp.stack([a[..., 0], linear, fire], axis=-1)
+
+
 def initial_game(key: jax.Array, arena: Arena, cfg: PyFlagsConfig, frame_size: int, stack: int) -> GameState:
     """Both tanks at their base centres with random headings; flags at home; no bullets."""
     episode_key, heading_key = jax.random.split(key)
@@ -130,28 +141,59 @@ def _move(game: GameState, angular: jax.Array, linear: jax.Array) -> GameState:
     return game.replace(pos=pos, heading=heading, velocity=jnp.stack([angular, linear], axis=-1))
 
 
-def _tank_tank(game: GameState) -> GameState:
-    delta = game.pos[1] - game.pos[0]
+def _overlap(pos: jax.Array) -> jax.Array:
+    """True where the two tanks' circles overlap (centres closer than two radii)."""
+    d = pos[1] - pos[0]
+    return jnp.sum(d * d) < (2.0 * TANK_RADIUS) ** 2
+
+
+def _solid(game: GameState) -> jax.Array:
+    """True when tank-tank contacts apply: both tanks alive and neither a ghost."""
+    return game.alive[0] & game.alive[1] & ~game.ghost[0] & ~game.ghost[1]
+
+
+def _contact(pos: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Unit normal from tank 0 to tank 1 (+x when the centres coincide) and the penetration depth (>= 0)."""
+    delta = pos[1] - pos[0]
     dist = jnp.sqrt(jnp.sum(delta * delta))
-    overlap = dist < 2.0 * TANK_RADIUS
-    both_alive = game.alive[0] & game.alive[1]
-    push = both_alive & overlap & ~game.ghost[0] & ~game.ghost[1]
     normal = jnp.where(dist > 0.0, delta / jnp.where(dist > 0.0, dist, 1.0), jnp.array([1.0, 0.0], delta.dtype))
-    half = 0.5 * (2.0 * TANK_RADIUS - dist)
-    shift = jnp.where(push, half, 0.0) * normal
-    pos = game.pos + jnp.stack([-shift, shift])
-    d2 = pos[1] - pos[0]
-    still_overlap = jnp.sum(d2 * d2) < (2.0 * TANK_RADIUS) ** 2
-    ghost = game.ghost & both_alive & still_overlap
+    return normal, jnp.maximum(2.0 * TANK_RADIUS - dist, 0.0)
+
+
+def _push_apart(pos: jax.Array, normal: jax.Array, distance: jax.Array) -> jax.Array:
+    """Move each tank `distance` away from the other along `normal` (from tank 0 to tank 1)."""
+    shift = distance * normal
+    return pos + jnp.stack([-shift, shift])
+
+
+def _tank_tank(game: GameState) -> GameState:
+    normal, depth = _contact(game.pos)
+    pos = _push_apart(game.pos, normal, jnp.where(_solid(game), 0.5 * depth, 0.0))
+    ghost = game.ghost & game.alive[::-1] & _overlap(pos)
     return game.replace(pos=pos, ghost=ghost)
 
 
-def _push_out_static(game: GameState, arena: Arena) -> GameState:
-    pos = game.pos
+def _static_push_out(pos: jax.Array, arena: Arena) -> jax.Array:
+    """Every centre out of each obstacle in map order, then clamped inside the walls."""
     for k in range(arena.obstacle_lo.shape[0]):
         pos = geometry.push_circle_out_of_box(pos, TANK_RADIUS, arena.obstacle_lo[k], arena.obstacle_hi[k])
-    pos = jnp.clip(pos, TANK_RADIUS, arena.size - TANK_RADIUS)
-    return game.replace(pos=jnp.where(game.alive[:, None], pos, game.pos))
+    return jnp.clip(pos, TANK_RADIUS, arena.size - TANK_RADIUS)
+
+
+def _push_out_static(game: GameState, arena: Arena) -> GameState:
+    return game.replace(pos=jnp.where(game.alive[:, None], _static_push_out(game.pos, arena), game.pos))
+
+
+def _separate_pinned(game: GameState, arena: Arena) -> GameState:
+    """Step 3b: tanks that still overlap after the static push-out (one was pinned) are parted once more.
+
+    Each moves the whole remaining penetration away from the other, then is pushed out again: what pins
+    a tank sends it back, so the free one takes the full depth and, with one of them pinned, they end at
+    contact distance or more (docs/pyflags.md, step 3b).
+    """
+    normal, depth = _contact(game.pos)
+    parted = _static_push_out(_push_apart(game.pos, normal, depth), arena)
+    return game.replace(pos=jnp.where(_solid(game) & (depth > 0.0), parted, game.pos))
 
 
 def _fire(game: GameState, fire: jax.Array, cfg: PyFlagsConfig) -> tuple[GameState, jax.Array]:
@@ -217,13 +259,15 @@ def _death_and_respawn(game: GameState, hit: jax.Array, draws: StepDraws, arena:
     game = game.replace(
         alive=(game.alive & ~hit) | respawned,
         respawn_timer=timer,
-        ghost=jnp.where(hit, False, game.ghost | respawned),
+        ghost=jnp.where(hit, False, game.ghost),
         pos=jnp.where(respawned[:, None], arena.base_centres, game.pos),
         heading=jnp.where(respawned, draws.respawn_heading.astype(game.heading.dtype), game.heading),
         velocity=jnp.where(respawned[:, None], 0.0, game.velocity),
         flag_pos=flag_pos,
         flag_carried=game.flag_carried & ~flag_of_tank,
     )
+    # A respawned tank is a ghost only if it lands on the other, live, tank.
+    game = game.replace(ghost=game.ghost | (respawned & game.alive[::-1] & _overlap(game.pos)))
     return game, Events(
         fired=jnp.zeros((2,), bool), hit=hit, respawned=respawned, picked_up=jnp.zeros((2,), bool),
         dropped=dropped, captured=jnp.zeros((2,), bool),
@@ -259,6 +303,7 @@ def step_game(
     game = _move(game, angular, linear)
     game = _tank_tank(game)
     game = _push_out_static(game, arena)
+    game = _separate_pinned(game, arena)
     game, fired = _fire(game, fire, cfg)
     game, hit = _bullets(game, arena, arena.boxes)
     game, events = _death_and_respawn(game, hit, draws, arena)

@@ -7,6 +7,7 @@ import io
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 # brax imports mujoco.mjx, which prints "Failed to import warp" on stdout when the optional GPU package
 # warp is absent (always, on CPU); keep that line out of our users' output.
@@ -15,7 +16,7 @@ with contextlib.redirect_stdout(io.StringIO()):
     from brax.envs.wrappers import training as brax_training
 
 from envs.pyflags import dynamics, observation, rules
-from envs.pyflags.config import STACK, PyFlagsConfig, load_map
+from envs.pyflags.config import ACTION_BOUNDS, STACK, PyFlagsConfig, load_map
 from envs.pyflags.state import GameState
 
 
@@ -41,6 +42,20 @@ class PyFlags(Env):
         return 3
 
     @property
+    def action_low(self) -> np.ndarray:
+        """(3,) float32 lower bounds of `step`'s action in `config.action_space`."""
+        return np.asarray(ACTION_BOUNDS[self.config.action_space][0], np.float32)
+
+    @property
+    def action_high(self) -> np.ndarray:
+        """(3,) float32 upper bounds of `step`'s action in `config.action_space`."""
+        return np.asarray(ACTION_BOUNDS[self.config.action_space][1], np.float32)
+
+    # Every observation feature is bounded: relative positions by the arena's diagonal (sqrt 2 < 2), the rest by 1.
+    observation_low = -2.0
+    observation_high = 2.0
+
+    @property
     def backend(self) -> str:
         return "jax"
 
@@ -64,7 +79,7 @@ class PyFlags(Env):
         arena = self.arena()
         game: GameState = state.pipeline_state
         red = self.opponent_action(game, arena)
-        actions = jnp.stack([action.astype(red.dtype), red])
+        actions = jnp.stack([self.game_action(action.astype(red.dtype)), red])
         draws = dynamics.step_draws(game.key, game.t, self.config)
         game, reward = dynamics.step_game(game, actions, draws, arena, self.config)
         game = game.replace(frames=observation.push_frame(game.frames, observation.frame(game, arena, self.config)))
@@ -83,6 +98,10 @@ class PyFlags(Env):
         from envs.pyflags.render import render
 
         return render(state.pipeline_state, self.arena(), size)
+
+    def game_action(self, action: jax.Array) -> jax.Array:
+        """Blue's action in `config.action_space` -> the game's (angular, linear, fire) convention."""
+        return dynamics.unit_to_appendix(action) if self.config.action_space == "unit" else action
 
     # --- players ------------------------------------------------------------------------------
     def opponent_action(self, game: GameState, arena: dynamics.Arena) -> jax.Array:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from envs.pyflags import observation
 from envs.pyflags.env import PyFlags, State
@@ -26,6 +27,18 @@ START_SPREAD = 40.0
 
 class PyFlagsReach(PyFlags):
     """Blue alone on the PyFlags map: drive to the red flag and take it (docs in the module)."""
+
+    @property
+    def observation_high(self) -> np.ndarray:
+        """PyFlags' bound of 2, but red's respawn timer reads NEVER / respawn_max (red never comes back)."""
+        high = np.full(self.observation_size, 2.0, np.float32)
+        slot = observation.FRAME_LAYOUT.index("red_respawn")
+        high[slot::self.frame_size] = np.float32(NEVER / self.config.respawn_max)
+        return high
+
+    @property
+    def observation_low(self) -> np.ndarray:
+        return -np.full(self.observation_size, 2.0, np.float32)
 
     def reset(self, rng: jax.Array) -> State:
         state = super().reset(rng)

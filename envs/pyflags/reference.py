@@ -20,6 +20,7 @@ import numpy as np
 import pymunk
 
 from envs.pyflags.config import (
+    ACTION_BOUNDS,
     BULLET_SPEED,
     ENGAGE_RANGE,
     FIRE_RANGE,
@@ -83,12 +84,18 @@ def unit(angle: float) -> np.ndarray:
     return np.array([math.cos(angle), math.sin(angle)])
 
 
-def sanitize_action(action: Any) -> tuple[float, float, bool]:
-    """Raw (angular, linear, fire) -> NaN to 0, angular in [-1, 1], linear in [0, 1], fire = value >= 0.5."""
+def sanitize_action(action: Any, action_space: str = "appendix") -> tuple[float, float, bool]:
+    """Raw (angular, linear, fire) -> NaN to 0, angular in [-1, 1], linear in [0, 1], fire = value >= 0.5.
+
+    action_space "unit": the action is in [-1, 1]^3 (clipped there), linear = (a + 1) / 2, fire = a >= 0.
+    """
     a = np.asarray(action, dtype=np.float64).reshape(-1)
     if a.shape != (3,):
         raise ValueError(f"a PyFlags action has 3 values (angular, linear, fire), got shape {np.shape(action)}")
     a = np.where(np.isnan(a), 0.0, a)
+    if action_space == "unit":
+        a = np.clip(a, -1.0, 1.0)
+        a = np.array([a[0], (a[1] + 1.0) / 2.0, float(a[2] >= 0.0)])
     return float(np.clip(a[0], -1.0, 1.0)), float(np.clip(a[1], 0.0, 1.0)), bool(a[2] >= 0.5)
 
 
@@ -207,15 +214,16 @@ class PymunkArena:
         shape.body.position = (float(xy[0]), float(xy[1]))
         self.space.reindex_shapes_for_body(shape.body)
 
-    def push_apart(self, pos: np.ndarray) -> np.ndarray:
-        """Tank-tank: each tank moves half the penetration along the centre line (coincident: along x)."""
+    def push_apart(self, pos: np.ndarray, share: float = 0.5) -> np.ndarray:
+        """Tank-tank: each tank moves `share` of the penetration away from the other along the centre line
+        (coincident centres: along x)."""
         for i in range(2):
             self.place(self.tanks[i], pos[i])
         hit = _contact(self.tanks[0], self.tanks[1])
         if hit is None or hit[1] >= 0.0:
             return pos
         normal, distance = hit
-        shift = 0.5 * distance * normal  # distance < 0: tank 0 moves away from tank 1
+        shift = share * distance * normal  # distance < 0: tank 0 moves away from tank 1
         return np.stack([pos[0] + shift, pos[1] - shift])
 
     def tanks_overlap(self, pos: np.ndarray) -> bool:
@@ -317,9 +325,8 @@ class ReferencePyFlags(gym.Env):
         self.frame_size = 26 + 2 * len(self.game_map.obstacle_centres)  # 34 with the map's four obstacles
         # Every feature is bounded: relative positions by the diagonal (sqrt 2 < 2), the rest by 1.
         self.observation_space = gym.spaces.Box(-2.0, 2.0, (STACK * self.frame_size,), np.float32)
-        self.action_space = gym.spaces.Box(
-            np.array([-1.0, 0.0, 0.0], np.float32), np.array([1.0, 1.0, 1.0], np.float32), dtype=np.float32
-        )
+        low, high = ACTION_BOUNDS[self.config.action_space]
+        self.action_space = gym.spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
         self.draws: DrawSource | None = None
         self._set_initial_state(np.zeros(2))
 
@@ -340,13 +347,14 @@ class ReferencePyFlags(gym.Env):
         if self.draws is None:
             raise RuntimeError("call reset() before step()")
         delay, respawn_heading = self.draws.step_draws(self.t)
-        actions = [sanitize_action(action), sanitize_action(self.opponent_action())]
+        actions = [sanitize_action(action, self.config.action_space), sanitize_action(self.opponent_action())]
         events = self._no_events()
         was_dead = ~self.alive
 
         fire = self._move(actions)  # 1
         self._tank_tank()  # 2
         self._push_out_static()  # 3
+        self._separate_pinned()  # 3b
         self._fire(fire, events)  # 4
         hit = self._bullets()  # 5
         self._death_and_respawn(hit, was_dead, delay, respawn_heading, events)  # 6
@@ -432,6 +440,14 @@ class ReferencePyFlags(gym.Env):
             if self.alive[i]:
                 self.pos[i] = self.arena.push_out_static(i, self.pos[i])
 
+    def _separate_pinned(self) -> None:
+        """Tanks still overlapping after the push-out (one is pinned) each move the whole remaining
+        penetration apart and are pushed out again: the pinned one comes back, the free one makes room."""
+        if not (self.alive.all() and not self.ghost.any()) or not self.arena.tanks_overlap(self.pos):
+            return
+        pos = self.arena.push_apart(self.pos, share=1.0)
+        self.pos = np.stack([self.arena.push_out_static(i, pos[i]) for i in range(2)])
+
     def _fire(self, fire: list[bool], events: dict[str, np.ndarray]) -> None:
         for i in range(2):
             if self.alive[i] and fire[i] and self.reload[i] == 0:
@@ -482,8 +498,9 @@ class ReferencePyFlags(gym.Env):
                     self.alive[i] = True
                     self.pos[i] = self.game_map.base_centres[i]
                     self.heading[i] = float(heading[i])
-                    self.ghost[i] = True
                     events["respawned"][i] = True
+        for i in np.nonzero(events["respawned"])[0]:  # a ghost only if it lands on the other, live, tank
+            self.ghost[i] = bool(self.alive[1 - i] and self.arena.tanks_overlap(self.pos))
 
     def _flags(self, events: dict[str, np.ndarray]) -> None:
         for c in range(2):
