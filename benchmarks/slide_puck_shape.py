@@ -75,7 +75,7 @@ def child(shape: str, episodes: int, c_episodes: int) -> dict:
         def run(keys, env=env):
             state = jax.vmap(env.reset)(keys)
             step = lambda s, _: (jax.vmap(env.step)(s, rules.RULES["slide"](s.obs)), None)
-            return jax.lax.scan(step, state, None, length=env.horizon)[0].metrics["success"]
+            return jax.lax.scan(step, state, None, length=env.horizon)[0].metrics["step_success"]
 
         run = jax.jit(run)
         keys = jax.random.split(jax.random.PRNGKey(0), n)

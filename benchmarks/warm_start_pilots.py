@@ -42,7 +42,7 @@ def mode_success(trainer, state, episodes: int = 128) -> list[float]:
                 x = model[1].normalize(s.obs) if cfg.ppo.normalize_observations else s.obs
                 means, log_std, logits = trainer.network.apply(model[0], x, method=ActorCritic.policy)
                 nxt = env.step(s, distributions.to_env(distributions.mode(means, log_std, logits), spec))
-                return nxt, nxt.metrics["success"]
+                return nxt, nxt.metrics["step_success"]
 
             return jax.lax.scan(step, env.reset(k), None, length=env.horizon)[1]
 

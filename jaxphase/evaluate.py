@@ -60,7 +60,8 @@ def evaluate_policy(trainer, model, episodes: int = 8, seed: int = 0, video: str
             nxt = env.step(s, distributions.to_env(action, spec))
             alive = 1.0 - done
             out = (nxt.reward * alive, (nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]) * alive,
-                   nxt.metrics.get("success", jnp.zeros(())) * alive, nxt.pipeline_state)
+                   nxt.metrics.get("step_success", nxt.metrics.get("success", jnp.zeros(()))) * alive,
+                   nxt.pipeline_state)
             return (nxt, jnp.maximum(done, nxt.done)), out
 
         _, (r, score, success, games) = jax.lax.scan(body, (s, jnp.zeros(())),

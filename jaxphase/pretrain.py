@@ -147,7 +147,8 @@ def make_pretrain(trainer: Any, demos: Any, cfg: PretrainConfig, key: jax.Array)
                 means, log_std, logits = policy_fn(model, s.obs)
                 rule = env.demonstrator(s, k_step, 0.0, 0.0)[0]
                 nxt = env.step(s, distributions.to_env(distributions.mode(means, log_std, logits), spec))
-                return nxt, (s.obs, distributions.from_env(rule, spec), nxt.metrics.get("success", jnp.zeros(())))
+                success = nxt.metrics.get("step_success", nxt.metrics.get("success", jnp.zeros(())))
+                return nxt, (s.obs, distributions.from_env(rule, spec), success)
 
             return jax.lax.scan(body, env.reset(k_ep), jax.random.split(jax.random.fold_in(k_ep, 1), horizon))[1]
 

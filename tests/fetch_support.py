@@ -90,7 +90,7 @@ def compiled(task: str, backend: str):
         def body(state, a_open):
             a = jnp.where(use_rule[:, None], rule(state.obs), a_open)
             state = jax.vmap(env.step)(state, a)
-            return state, (state.obs, state.metrics["success"])
+            return state, (state.obs, state.metrics["step_success"])
 
         _, (obs, success) = jax.lax.scan(body, state, jnp.swapaxes(open_loop, 0, 1))
         return first, jnp.swapaxes(obs, 0, 1), jnp.swapaxes(success, 0, 1)

@@ -160,9 +160,13 @@ class Fetch(Env):
         obs = self._observe(pipeline)
         zero = jnp.zeros((), jnp.float32)
         success = fobs.is_success(readout.object_pos, pipeline.goal, self.task.distance_threshold)
-        return State(pipeline, obs, zero, zero, {"success": success}, {"truncation": zero, "is_success": success})
+        metrics = success_metrics(success, pipeline.t, self.config.horizon)
+        return State(pipeline, obs, zero, zero, metrics, {"truncation": zero, "is_success": success})
 
     def step(self, state: State, action: jax.Array) -> State:
+        """One env step. `action`: shape (4,) per env (`jax.vmap` for batches; another shape raises ValueError
+        at trace time); non-finite components read as 0, then clipped to [-1, 1] (`sanitize_action`).
+        metrics: `step_success` (this step's success) and `final_success` (`success_metrics`)."""
         pipeline: FetchState = state.pipeline_state
         mocap_pos, mocap_quat, ctrl = self.control(pipeline, action)
         physics, readout = self.physics.step(pipeline.physics, mocap_pos, mocap_quat, ctrl)
@@ -172,15 +176,16 @@ class Fetch(Env):
         reward = fobs.compute_reward(readout.object_pos, pipeline.goal, thr, self.config.reward_form)
         success = fobs.is_success(readout.object_pos, pipeline.goal, thr)
         truncation = (pipeline.t >= self.config.horizon).astype(jnp.float32)
-        metrics = {**state.metrics, "success": success}
+        metrics = {**state.metrics, **success_metrics(success, pipeline.t, self.config.horizon)}
         info = {**state.info, "truncation": truncation, "is_success": success}
         return state.replace(pipeline_state=pipeline, obs=obs, reward=reward, metrics=metrics, info=info)
 
     # --- the shared control and observation code ----------------------------------------------
     def control(self, pipeline: FetchState, action: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
         """gymnasium's `_set_action`: mocap reset to the gripper link, moved by 0.05 a[:3], fixed rotation;
-        finger position targets = finger qpos + a[3], clamped to the ctrl range (none when blocked)."""
-        a = jnp.clip(action.astype(jnp.float32), -1.0, 1.0)
+        finger position targets = finger qpos + a[3], clamped to the ctrl range (none when blocked). The action
+        is `sanitize_action`'s: shape (4,) checked, non-finite components read as 0, clipped to [-1, 1]."""
+        a = sanitize_action(action)
         r = pipeline.readout
         mocap_pos = r.gripper_xpos + MOCAP_STEP * a[:3]
         quat = r.gripper_xquat + jnp.asarray(GRIPPER_QUAT_DELTA, jnp.float32)
@@ -201,9 +206,13 @@ class Fetch(Env):
         """gymnasium's observation dict (observation 25, achieved_goal 3, desired_goal 3)."""
         return fobs.unflatten(state.obs)
 
-    def compute_reward(self, achieved: jax.Array, desired: jax.Array) -> jax.Array:
-        """Vectorised, jittable reward of (achieved, desired) goals, in this env's reward form."""
-        return fobs.compute_reward(achieved, desired, self.task.distance_threshold, self.config.reward_form)
+    def compute_reward(self, achieved_goal: jax.Array, desired_goal: jax.Array, info: object = None) -> jax.Array:
+        """gymnasium's `compute_reward(achieved_goal, desired_goal, info)` (what HER relabels with): the sparse
+        reward over any leading batch dims ((..., 3) goals -> (...) float32) in this env's reward form (-1/0 as
+        gymnasium, or the paper's 0/1 = gymnasium's + 1). `info` is ignored, as gymnasium's Fetch envs ignore it
+        (optional: the two-argument call still works). Jittable; non-finite goals read as a failure."""
+        del info
+        return fobs.compute_reward(achieved_goal, desired_goal, self.task.distance_threshold, self.config.reward_form)
 
     def is_success(self, achieved: jax.Array, desired: jax.Array) -> jax.Array:
         return fobs.is_success(achieved, desired, self.task.distance_threshold)
@@ -223,6 +232,27 @@ class Fetch(Env):
         from envs.fetch.render import render
 
         return render(self, state, width, height, camera)
+
+
+def sanitize_action(action: jax.Array) -> jax.Array:
+    """A per-env action as the physics gets it: float32, non-finite components (NaN, +-inf) read as 0 (as
+    PyFlags reads NaN), then clipped to [-1, 1]. Raises ValueError unless its shape is (4,): shapes are static,
+    so the check runs at trace time, and under `vmap` it sees the per-env shape."""
+    shape = tuple(jnp.shape(action))
+    if shape != (ACTION_SIZE,):
+        raise ValueError(f"a Fetch action has shape ({ACTION_SIZE},) (dx, dy, dz, gripper), got shape {shape}"
+                         " (a batch goes through jax.vmap(env.step))")
+    a = jnp.asarray(action).astype(jnp.float32)
+    return jnp.clip(jnp.where(jnp.isfinite(a), a, 0.0), -1.0, 1.0)
+
+
+def success_metrics(success: jax.Array, t: jax.Array, horizon: int) -> dict[str, jax.Array]:
+    """The env's success metrics at step count `t`: `step_success` (this step's is_success) and `final_success`
+    (is_success on the horizon step, t == horizon, where `info["truncation"]` turns 1; 0 on every other step).
+    Summed over an episode (as Brax's evaluator sums metrics): the number of successful steps, and 1 or 0 for
+    whether the episode ended in success."""
+    final = jnp.where(jnp.asarray(t) == horizon, success, jnp.zeros_like(success))
+    return {"step_success": success, "final_success": final}
 
 
 def sample_object_xy(key: jax.Array, centre_xy: jax.Array, obj_range: float) -> jax.Array:

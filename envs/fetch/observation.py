@@ -58,12 +58,24 @@ def goal_distance(achieved: jax.Array, desired: jax.Array) -> jax.Array:
     return jnp.linalg.norm(achieved - desired, axis=-1)
 
 
+def finite_goals(achieved: jax.Array, desired: jax.Array) -> jax.Array:
+    """(...) bool: every coordinate of both goals is finite (a NaN/inf state never counts as a success)."""
+    return jnp.isfinite(achieved).all(-1) & jnp.isfinite(desired).all(-1)
+
+
 def compute_reward(achieved: jax.Array, desired: jax.Array, threshold: float = 0.05,
                    form: str = "gymnasium") -> jax.Array:
-    """Sparse reward, vectorised: -1/0 as gymnasium ("gymnasium") or 0/1 as the paper ("paper")."""
-    reward = -(goal_distance(achieved, desired) > threshold).astype(jnp.float32)
+    """Sparse reward over leading batch dims: -1/0 as gymnasium ("gymnasium") or 0/1 as the paper ("paper").
+
+    For finite goals this is gymnasium's -(d > threshold) bit for bit; non-finite goals are a failure (-1, or 0
+    in the paper's form), where gymnasium's comparison would read NaN > threshold as False, i.e. a success."""
+    achieved, desired = jnp.asarray(achieved), jnp.asarray(desired)
+    reached = finite_goals(achieved, desired) & (goal_distance(achieved, desired) <= threshold)
+    reward = -(~reached).astype(jnp.float32)
     return reward + 1.0 if form == "paper" else reward
 
 
 def is_success(achieved: jax.Array, desired: jax.Array, threshold: float = 0.05) -> jax.Array:
-    return (goal_distance(achieved, desired) < threshold).astype(jnp.float32)
+    """gymnasium's d < threshold as float32 (1/0); 0 where a goal is not finite."""
+    achieved, desired = jnp.asarray(achieved), jnp.asarray(desired)
+    return (finite_goals(achieved, desired) & (goal_distance(achieved, desired) < threshold)).astype(jnp.float32)

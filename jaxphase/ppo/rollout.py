@@ -75,9 +75,10 @@ def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unrol
         ret = episodes.ret + nxt.reward
         zero = jnp.zeros_like(done)
         score = episodes.score + metrics.get("blue_captures", zero) - metrics.get("red_captures", zero)
-        success = jnp.maximum(episodes.success, metrics.get("success", jnp.zeros_like(done)))
+        step_success = metrics.get("step_success", metrics.get("success", zero))  # Fetch's name, PyFlags-reach's
+        success = jnp.maximum(episodes.success, step_success)
         finished = {"done": done, "return": ret, "score": score, "success": success,
-                    "step_success": metrics.get("success", zero)}
+                    "step_success": step_success}
         keep = 1.0 - done
         episodes = EpisodeStats(ret * keep, score * keep, success * keep)
 

@@ -73,7 +73,8 @@ def collect(env: Any, spec: ActionSpec, env_id: str, episodes: int, horizon: int
             nxt = env.step(s, action)
             terminal = nxt.done * alive
             out = {"obs": s.obs, "action": distributions.from_env(action, spec), "next_obs": nxt.obs,
-                   "terminal": terminal, "log_prob": log_q, "success": nxt.metrics.get("success", jnp.zeros(())),
+                   "terminal": terminal, "log_prob": log_q,
+                   "success": nxt.metrics.get("step_success", nxt.metrics.get("success", jnp.zeros(()))),
                    "reward": nxt.reward, "valid": alive}
             return (nxt, alive * (1.0 - nxt.done)), out
 
