@@ -44,7 +44,7 @@ def measure(task: str, batch: int, steps: int, variant: str) -> dict:
     from envs.fetch.config import FetchConfig
     from envs.fetch.env import Fetch
     from envs.fetch.physics import MjxPhysics
-    from jaxphase.bench_fetch import _rollout
+    from jaxphase.bench.fetch import _rollout
 
     env = Fetch(FetchConfig(task=task, backend="mjx", horizon=10**9))
     trace_once, share_kinematics = VARIANTS[variant]

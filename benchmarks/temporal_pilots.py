@@ -75,7 +75,7 @@ def parse_variant(overrides: list[str], base: Path) -> tuple[Path, list[str]]:
 
 def measure(run: Path, cfg, episodes: int) -> dict:
     from jaxphase.logs import read_metrics
-    from jaxphase.reproduce import episode_curves, final_window, policy_episode_scores, standard_error, tail_mean
+    from jaxphase.reproduce.pyflags_temporal import episode_curves, final_window, policy_episode_scores, standard_error, tail_mean
 
     metrics = read_metrics(run / "metrics.csv")
     curves = episode_curves(metrics)

@@ -12,3 +12,9 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
 
     if _ctypes_util.find_library("EGL"):
         _os.environ["MUJOCO_GL"] = "egl"
+
+from envs import brax_compat as _brax_compat  # noqa: E402
+from envs import registration as _registration  # noqa: E402
+
+_brax_compat.install()
+_registration.register_envs()

@@ -154,6 +154,8 @@ def build_parser() -> argparse.ArgumentParser:
     ppo.add_argument("--sb3-steps", type=_positive_int, default=None, help="SB3's budget (default: --steps)")
     ppo.add_argument("--horizon", type=_positive_int, default=512)
     ppo.add_argument("--hidden", type=_positive_int, nargs="+", default=[64, 64])
+    ppo.add_argument("--task", choices=["pyflags", "pyflags-reach", "both"], default="both",
+                     help="pyflags (against the rule player), pyflags-reach (alone, where every trainer learns) or both")
     ppo.add_argument("--json", action="store_true")
     return parser
 
@@ -205,7 +207,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-"):
         if any(b.startswith("mjx") for b in args.backends):
             _split_cpu_for_mjx(args.cpu_devices)
-        from jaxphase.bench_fetch import bench_fetch, format_table as fetch_table
+        from jaxphase.bench.fetch import bench_fetch, format_table as fetch_table
 
         result = bench_fetch(args.domain.removeprefix("fetch-"), tuple(args.backends), tuple(args.batches or (64, 256, 1024)),
                              args.steps or 20, args.repeats or 2, args.reference_steps or 2000,
@@ -213,17 +215,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(json.dumps(result) if args.json else fetch_table(result))
         return 0
     if args.command == "bench" and args.bench == "env":
-        from jaxphase.bench_env import bench_pyflags, format_table
+        from jaxphase.bench.env import bench_pyflags, format_table
 
         result = bench_pyflags(args.batches or [1, 256, 4096, 16384], args.steps or 1000, args.repeats or 3,
                                args.reference_steps or 3000, progress=None if args.json else print)
         print(json.dumps(result) if args.json else format_table(result))
         return 0
     if args.command == "bench" and args.bench == "ppo":
-        from jaxphase.bench_ppo import bench_ppo, format_table as ppo_table
+        from jaxphase.bench.ppo import bench_ppo, format_table as ppo_table
 
+        tasks = ("pyflags", "pyflags-reach") if args.task == "both" else (args.task,)
         result = bench_ppo(steps=args.steps, sb3_steps=args.sb3_steps, horizon=args.horizon, hidden=tuple(args.hidden),
-                           progress=None if args.json else print)
+                           tasks=tasks, progress=None if args.json else print)
         print(json.dumps(result) if args.json else ppo_table(result))
         return 0
     raise AssertionError(args)  # argparse guarantees one of the above
@@ -316,11 +319,11 @@ def _demos(args: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     from jaxphase.config import ConfigError
     from jaxphase.driver import TrainingDiverged
-    from jaxphase.reproduce import format_summary, reproduce_pyflags_temporal
+    from jaxphase.reproduce.pyflags_temporal import format_summary, reproduce_pyflags_temporal
 
     try:
         if args.experiment == "fetch-reward":
-            from jaxphase.reproduce_reward import format_summary, reproduce_fetch_reward
+            from jaxphase.reproduce.fetch_reward import format_summary, reproduce_fetch_reward
 
             if args.scale == "demo":
                 raise ConfigError("--scale demo is for pyflags-temporal; fetch-reward allows cpu, paper, smoke")

@@ -1,11 +1,9 @@
 """PPO learns: the pyflags-reach preset reaches a success rate of at least 0.9 within its 1.2M-step budget.
-
-Also: Brax's own PPO trainer runs on our env unchanged (the Brax Env API is honoured).
+(Brax's own trainers on our envs: tests/test_brax_trainers.py.)
 """
 
 from __future__ import annotations
 
-import functools
 
 import jax
 import numpy as np
@@ -27,21 +25,3 @@ def test_ppo_solves_pyflags_reach_within_budget(tmp_path):
     print(f"success over 32 evaluation episodes: untrained {before.success:.2f}, trained {after.success:.2f}")
     assert before.success < 0.3 and after.success >= 0.9
     assert (tmp_path / "learning_curve.png").stat().st_size > 10_000
-
-
-def test_brax_ppo_trains_on_our_env():
-    from brax.training.agents.ppo import networks as ppo_networks
-    from brax.training.agents.ppo import train as brax_ppo
-
-    from envs.pyflags import PyFlags, PyFlagsConfig
-    from jaxphase.compat import install_brax_shims
-
-    install_brax_shims()
-    env = PyFlags(PyFlagsConfig(horizon=64))
-    make = functools.partial(ppo_networks.make_ppo_networks, policy_hidden_layer_sizes=(16,), value_hidden_layer_sizes=(16,))
-    _, params, metrics = brax_ppo.train(
-        environment=env, num_timesteps=2048, episode_length=64, num_envs=8, unroll_length=8, batch_size=8,
-        num_minibatches=2, num_updates_per_batch=1, num_evals=2, num_eval_envs=4, network_factory=make, seed=0,
-    )
-    assert np.isfinite(float(metrics["eval/episode_reward"]))
-    assert all(np.isfinite(np.asarray(x)).all() for x in jax.tree.leaves(params))

@@ -8,7 +8,7 @@ import imageio.v2 as imageio
 import numpy as np
 
 from jaxphase.config import config_to_dict, load_config
-from jaxphase.reproduce import METHODS, preset, reproduce_pyflags_temporal
+from jaxphase.reproduce.pyflags_temporal import METHODS, preset, reproduce_pyflags_temporal
 
 VARIANTS = {
     "temporal_v2": {"temporal.mixing": "block", "temporal.block_steps": 4},

@@ -11,7 +11,7 @@ import pytest
 from jaxphase.cli import main
 from jaxphase.config import config_to_dict, load_config
 from jaxphase.logs import read_metrics
-from jaxphase.reproduce_reward import METHODS, methods, preset, preset_path, reproduce_fetch_reward
+from jaxphase.reproduce.fetch_reward import METHODS, methods, preset, preset_path, reproduce_fetch_reward
 
 
 def _flat(tree, prefix=""):

@@ -7,24 +7,27 @@ calls it (vmapped over seeds) between logging and checkpointing.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 from typing import Any, Callable
 
 import jax
 import jax.numpy as jnp
 import optax
 
-from envs.pyflags.env import brax_training
-
-from jaxphase.algorithm import Algorithm, make_algorithm
+from jaxphase.algorithm import Algorithm
 from jaxphase.config import TrainConfig
 from jaxphase.envs_registry import make_env
+from jaxphase.methods import make_algorithm
 from jaxphase.networks import ActorCritic
 from jaxphase.normalization import RunningStats
 from jaxphase.ppo.losses import gae
 from jaxphase.ppo.rollout import make_rollout
 from jaxphase.train_state import EpisodeStats, TrainState
 
+with contextlib.redirect_stdout(io.StringIO()):  # brax imports mjx, which prints "Failed to import warp"
+    from brax.envs.wrappers import training as brax_training
 
 
 @dataclasses.dataclass(frozen=True)

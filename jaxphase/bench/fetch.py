@@ -25,7 +25,7 @@ import numpy as np
 from envs.fetch.config import FetchConfig
 from envs.fetch.env import Fetch, mjx_precision
 from envs.fetch.model import TASKS
-from jaxphase.bench_env import time_compiled
+from jaxphase.bench.env import time_compiled
 
 ACTION_TABLE = 251
 

@@ -23,9 +23,9 @@ import numpy as np
 
 from jaxphase.config import ConfigError, TrainConfig, load_config
 from jaxphase.logs import read_metrics
-from jaxphase.reproduce import Reproduction, _cores, refuse_existing_runs
+from jaxphase.reproduce.pyflags_temporal import Reproduction, _cores, refuse_existing_runs
 
-CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 TASKS = ("pick-and-place", "slide")
 SCALES = ("cpu", "paper", "smoke")
 # The paper's three presets per task (Figures A.4, A.5): method -> preset stem ("_cpu" added at CPU scale)
@@ -132,7 +132,7 @@ def policy_step_success(run: Path, episodes: int, seed: int = 12345, sample: boo
                 a = distributions.sample(k_step, means, log_std, logits) if sample else \
                     distributions.mode(means, log_std, logits)
                 nxt = env.step(s, distributions.to_env(a, spec))
-                return nxt, nxt.metrics["success"]
+                return nxt, nxt.metrics["step_success"]
 
             return jax.lax.scan(step, env.reset(k), jax.random.split(jax.random.fold_in(k, 1), env.horizon))[1]
 
@@ -166,7 +166,7 @@ def _floor_success(cfg: TrainConfig, episodes: int, seed: int, action: Callable)
     def episode(k):
         def step(s, k_step):
             nxt = env.step(s, action(k_step, spec.size))
-            return nxt, nxt.metrics["success"]
+            return nxt, nxt.metrics["step_success"]
 
         # Every floor starts from the same states: env.reset(k).
         return jax.lax.scan(step, env.reset(k), jax.random.split(jax.random.fold_in(k, 1), env.horizon))[1]

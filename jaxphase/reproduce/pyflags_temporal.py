@@ -25,7 +25,7 @@ from jaxphase.config import ConfigError, TrainConfig, load_config
 from jaxphase.evaluate import demonstrator_score, game_score
 from jaxphase.logs import read_metrics
 
-CONFIGS = Path(__file__).resolve().parent.parent / "configs" / "pyflags"
+CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "pyflags"
 
 # method -> preset stem; the CPU scale adds "_cpu" (PPO at CPU scale: ppo_temporal_cpu.yaml).
 METHODS = {

@@ -1,0 +1,1 @@
+"""`jaxphase bench ...`: ours against the alternative, side by side in one run (env, fetch, ppo)."""

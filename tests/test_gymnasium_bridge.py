@@ -1,0 +1,123 @@
+"""The gymnasium views of the JAX envs: registered ids, `check_env`, gymnasium 1.x autoreset, SB3's PPO."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import jax
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import envs  # noqa: F401  (registers the ids)
+from envs.gymnasium_bridge import JaxVectorEnv
+from envs.pyflags import PyFlagsConfig, PyFlagsReach
+from envs.registration import JAX_ENVS, REFERENCE_ENVS
+
+
+def test_every_env_has_a_registered_id():
+    for env_id in [*JAX_ENVS, *REFERENCE_ENVS]:
+        assert env_id in gym.registry
+    assert gym.spec("jaxphase/PyFlags-v0").vector_entry_point == "envs.registration:make_vector"
+
+
+@pytest.mark.parametrize("env_id,kwargs", [
+    ("jaxphase/PyFlags-v0", {"horizon": 16}),
+    ("jaxphase/PyFlagsReach-v0", {"horizon": 16}),
+    ("jaxphase/FetchPickAndPlace-v0", {"backend": "mujoco"}),
+    ("jaxphase/PyFlagsReference-v0", {"horizon": 16}),
+])
+def test_check_env_passes_on_the_gymnasium_views(env_id, kwargs):
+    env = gym.make(env_id, **kwargs)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    again, _ = env.reset(seed=3)
+    np.testing.assert_array_equal(obs, again)
+    assert env.observation_space.contains(obs)
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def reach_vec():
+    """pyflags-reach with a 5-step horizon: every episode is truncated on its 5th step."""
+    return gym.make_vec("jaxphase/PyFlagsReach-v0", num_envs=3, horizon=5)
+
+
+def test_make_vec_returns_one_jitted_batch_with_gymnasium_metadata(reach_vec):
+    assert isinstance(reach_vec, JaxVectorEnv)
+    assert reach_vec.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP
+    assert reach_vec.observation_space.shape == (3, PyFlagsReach(PyFlagsConfig()).observation_size)
+    assert reach_vec.action_space.shape == (3, 3)
+    with pytest.raises(ValueError, match="expected"):
+        reach_vec.reset(seed=0)
+        reach_vec.step(np.zeros((3, 2), np.float32))
+
+
+def test_next_step_autoreset_matches_gymnasium_1x(reach_vec):
+    """Steps 1-5 play the episode (truncated on 5); step 6 ignores the action and returns the reset
+    observation with reward 0 and neither flag; step 7 is the new episode's first step."""
+    obs0, _ = reach_vec.reset(seed=7)
+    full = np.tile(np.asarray([0.0, 1.0, 0.0], np.float32), (3, 1))
+    for t in range(1, 6):
+        obs, reward, terminated, truncated, _ = reach_vec.step(full)
+        assert not terminated.any()
+        assert truncated.all() == (t == 5) and truncated.any() == (t == 5)
+        assert (reward != 0).all()  # full speed toward the flag moves the tank every step
+    obs, reward, terminated, truncated, _ = reach_vec.step(full)
+    assert (reward == 0).all() and not terminated.any() and not truncated.any()
+    assert (np.asarray(reach_vec._state.pipeline_state.t) == 0).all()
+    assert not np.array_equal(obs, obs0)  # a fresh draw of the start, not the first episode's
+    obs, reward, *_ = reach_vec.step(full)
+    assert (np.asarray(reach_vec._state.pipeline_state.t) == 1).all() and (reward != 0).all()
+
+
+def test_same_step_autoreset_returns_the_reset_obs_and_the_final_one_in_info():
+    env = PyFlagsReach(PyFlagsConfig(horizon=4))
+    venv = JaxVectorEnv(env, 2, autoreset_mode="same_step")
+    venv.reset(seed=0)
+    full = np.tile(np.asarray([0.0, 1.0, 0.0], np.float32), (2, 1))
+    for _ in range(3):
+        _, _, _, _, info = venv.step(full)
+        assert "final_obs" not in info
+    before = venv._state
+    obs, reward, terminated, truncated, info = venv.step(full)
+    assert truncated.all() and info["_final_obs"].all()
+    direct = jax.vmap(env.step)(before, full)
+    np.testing.assert_allclose(info["final_obs"], np.asarray(direct.obs), rtol=1e-6, atol=1e-6)  # another program
+    np.testing.assert_allclose(reward, np.asarray(direct.reward), rtol=1e-6, atol=1e-6)
+    assert (np.asarray(venv._state.pipeline_state.t) == 0).all()
+    np.testing.assert_array_equal(obs, np.asarray(venv._state.obs))
+
+
+def test_sb3_ppo_runs_on_the_vector_view():
+    sb3 = pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from envs.sb3 import SB3VecEnv
+
+    venv = VecMonitor(SB3VecEnv.from_name("pyflags-reach", num_envs=4, horizon=16))
+    model = sb3.PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=2, seed=0, verbose=0,
+                    policy_kwargs={"net_arch": [32, 32]})
+    model.learn(total_timesteps=4 * 32 * 3)
+    assert model.num_timesteps == 4 * 32 * 3
+    lengths = [e["l"] for e in model.ep_info_buffer]
+    assert lengths and all(1 <= n <= 16 for n in lengths)  # episodes end (taken flag or horizon) and reset
+    assert model.policy.action_space.shape == (3,)
+
+
+def test_sb3_adapter_reports_the_terminal_observation_and_the_time_limit():
+    from envs.sb3 import SB3VecEnv
+
+    env = PyFlagsReach(PyFlagsConfig(horizon=3))
+    venv = SB3VecEnv(env, 2)
+    venv.reset()
+    full = np.tile(np.asarray([0.0, 1.0, 0.0], np.float32), (2, 1))
+    for _ in range(2):
+        _, _, dones, infos = venv.step(full)
+        assert not dones.any() and "terminal_observation" not in infos[0]
+    before = venv.venv._state
+    obs, _, dones, infos = venv.step(full)
+    assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
+    direct = jax.vmap(env.step)(before, full)
+    np.testing.assert_allclose(np.stack([i["terminal_observation"] for i in infos]), np.asarray(direct.obs),
+                               rtol=1e-6, atol=1e-6)
+    assert not np.array_equal(obs, np.asarray(direct.obs))
