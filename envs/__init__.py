@@ -3,6 +3,10 @@
 MuJoCo picks its OpenGL backend once, when first imported: with no display, MUJOCO_GL unset and an EGL
 library on the system, we ask for EGL (headless), so that the Fetch renderer works offscreen. Set
 MUJOCO_GL yourself to choose another.
+
+`import envs` registers the gymnasium ids (`envs.registration`); importing a JAX env module
+(`envs.pyflags.env`, `envs.fetch.env`) installs `envs.brax_compat`, so Brax's trainers run on our envs.
+The reference env (`envs.pyflags.reference`) still imports without JAX.
 """
 
 import os as _os
@@ -13,8 +17,6 @@ if "MUJOCO_GL" not in _os.environ and not _os.environ.get("DISPLAY"):
     if _ctypes_util.find_library("EGL"):
         _os.environ["MUJOCO_GL"] = "egl"
 
-from envs import brax_compat as _brax_compat  # noqa: E402
-from envs import registration as _registration  # noqa: E402
+from envs import registration as _registration  # noqa: E402  (gymnasium ids; imports no JAX)
 
-_brax_compat.install()
 _registration.register_envs()

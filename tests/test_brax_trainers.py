@@ -1,5 +1,5 @@
 """Brax's own trainers run on every env of this project, called as Brax's docs show (no shim call of ours:
-`import envs` installs it), and what they return is usable: finite parameters, a policy that acts in range."""
+importing an env module installs it), and what they return is usable: finite parameters, a policy in range."""
 
 from __future__ import annotations
 
@@ -65,9 +65,16 @@ def test_brax_sac_trains_on_our_envs(name):
     _check_policy(env, make_policy, params)
 
 
-def test_importing_envs_installs_the_brax_shim():
-    import envs  # noqa: F401
+def test_importing_an_env_installs_the_brax_shim_and_the_reference_env_needs_no_jax():
+    import subprocess
+    import sys
+
+    import envs.pyflags.env  # noqa: F401
 
     assert hasattr(jax, "device_put_replicated")
+    probe = ("import sys, envs, envs.pyflags.reference, gymnasium as gym; gym.make('jaxphase/PyFlagsReference-v0'); "
+             "print('jax' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
     x = jax.device_put_replicated({"a": jnp.arange(3.0)}, jax.local_devices())
     assert x["a"].shape == (len(jax.local_devices()), 3)

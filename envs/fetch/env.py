@@ -20,11 +20,14 @@ from flax import struct
 with contextlib.redirect_stdout(io.StringIO()):  # brax imports mjx, which prints "Failed to import warp"
     from brax.envs.base import Env, State
 
+from envs import brax_compat
 from envs.fetch import observation as fobs
 from envs.fetch import rules
 from envs.fetch.config import FetchConfig
 from envs.fetch.model import TASKS, TaskSpec, build_model
 from envs.fetch.physics import MjxPhysics, MujocoPhysics, PhysicsState, Readout, _Indices
+
+brax_compat.install()  # Brax's own trainers call jax.device_put_replicated (gone in jax 0.10)
 
 ACTION_SIZE = 4
 MOCAP_STEP = 0.05

@@ -15,9 +15,12 @@ with contextlib.redirect_stdout(io.StringIO()):
     from brax.envs.base import Env, State
     from brax.envs.wrappers import training as brax_training
 
+from envs import brax_compat
 from envs.pyflags import dynamics, observation, rules
 from envs.pyflags.config import ACTION_BOUNDS, STACK, PyFlagsConfig, load_map
 from envs.pyflags.state import GameState
+
+brax_compat.install()  # Brax's own trainers call jax.device_put_replicated (gone in jax 0.10)
 
 
 class PyFlags(Env):
