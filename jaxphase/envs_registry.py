@@ -1,8 +1,13 @@
-"""Build the environment named in an `EnvConfig` (the only place that maps config names to env classes)."""
+"""Build the environment named in an `EnvConfig`, with the action layout the policy samples in.
+
+The name -> env class map is `envs.registration.make_jax_env` (shared with the gymnasium ids); this module
+turns the preset's `env:` block into that call's config fields and picks the `ActionSpec`.
+"""
 
 from __future__ import annotations
 
-from envs.pyflags import PyFlags, PyFlagsConfig, PyFlagsReach
+from envs.pyflags import PyFlagsConfig
+from envs.registration import make_jax_env
 
 from jaxphase.config import EnvConfig
 from jaxphase.distributions import FETCH_ACTIONS, PYFLAGS_ACTIONS, UNIT3_ACTIONS, ActionSpec
@@ -10,21 +15,10 @@ from jaxphase.distributions import FETCH_ACTIONS, PYFLAGS_ACTIONS, UNIT3_ACTIONS
 
 def make_env(cfg: EnvConfig) -> tuple[object, ActionSpec]:
     if cfg.name.startswith("fetch-"):
-        from envs.fetch import FetchConfig
-        from envs.fetch.env import Fetch
-
         horizon = 50 if cfg.horizon == PyFlagsConfig().horizon else cfg.horizon
-        fetch = FetchConfig(task=cfg.name.removeprefix("fetch-"), backend=cfg.backend, reward_form=cfg.reward_form,
-                            horizon=horizon)
-        return Fetch(fetch), FETCH_ACTIONS
-    game = PyFlagsConfig(
-        horizon=cfg.horizon, reload_steps=cfg.reload_steps, respawn_min=cfg.respawn_min,
-        respawn_max=cfg.respawn_max, opponent_noise=cfg.opponent_noise, map_file=cfg.map_file,
-        action_space=cfg.action_space,
-    )
-    spec = UNIT3_ACTIONS if cfg.action_space == "unit" else PYFLAGS_ACTIONS
-    if cfg.name == "pyflags":
-        return PyFlags(game), spec
-    if cfg.name == "pyflags-reach":
-        return PyFlagsReach(game), spec
-    raise ValueError(f"env.name={cfg.name!r}: unknown environment")
+        env = make_jax_env(cfg.name, backend=cfg.backend, reward_form=cfg.reward_form, horizon=horizon)
+        return env, FETCH_ACTIONS
+    env = make_jax_env(cfg.name, horizon=cfg.horizon, reload_steps=cfg.reload_steps, respawn_min=cfg.respawn_min,
+                       respawn_max=cfg.respawn_max, opponent_noise=cfg.opponent_noise, map_file=cfg.map_file,
+                       action_space=cfg.action_space)
+    return env, UNIT3_ACTIONS if cfg.action_space == "unit" else PYFLAGS_ACTIONS
