@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 
+import envs  # noqa: F401  (first: it picks MuJoCo's headless GL before brax imports mujoco)
 import jax
 import jax.numpy as jnp
 import numpy as np
