@@ -21,6 +21,7 @@ ENVS = {
     "pyflags": {"horizon": 32},
     "pyflags-reach": {"horizon": 32},
     "fetch-pick-and-place": {"horizon": 16},
+    "fetch-slide": {"horizon": 16},
 }
 
 

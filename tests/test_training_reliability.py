@@ -116,7 +116,7 @@ def test_nan_loss_stops_training_and_keeps_the_last_good_checkpoint(straight, tm
     out = tmp_path / "nan"
     shutil.copytree(straight, out)
     before = Checkpoints(out / "checkpoints").steps()
-    import jaxphase.algorithm as train_module  # where the PPO loss is looked up when make_train traces it
+    import jaxphase.ppo.algorithm as train_module  # where the PPO loss is looked up when make_train traces it
 
     real = train_module.ppo_loss
 
