@@ -4,7 +4,8 @@
 that differ. Plain PPO is the identity case (`jaxphase.ppo.algorithm.ppo_algorithm`); temporal phasing is
 `jaxphase.temporal.algorithm.temporal_algorithm`; reward phasing, `jaxphase.reward.algorithm.reward_algorithm`,
 also uses the optional hooks (reward relabelling before GAE, a step after the SGD passes, the optimiser's
-learning rate). This module holds only the type; `jaxphase.methods` maps `config.method` to the builders,
+learning rate); RND, `jaxphase.rnd.algorithm.rnd_algorithm`, replaces the GAE (two of them, over two value
+heads) and trains its predictor after the SGD passes. This module holds only the type; `jaxphase.methods` maps `config.method` to the builders,
 so the methods import this module and nothing here imports them.
 """
 
@@ -26,6 +27,11 @@ class Algorithm:
     # (schedule, tr, model, key, shared) -> (schedule, metrics), after the rollout and before relabel
     pre_relabel: Callable | None = None
     relabel: Callable | None = None  # (schedule, tr, model, key) -> (tr with new "reward", metrics), before GAE
+    # (schedule, tr, values (T, N, heads), last_values (N, heads)) -> (schedule, {"advantage": (T, N), "target":
+    # (T, N, ...)}, metrics): the advantages and value targets in place of the one GAE over `value`; the values
+    # are every value head of the critic (`ActorCritic.values`) on tr["obs"] and on the observation after the
+    # rollout (RND: an extrinsic and an intrinsic GAE)
+    advantages: Callable | None = None
     post_update: Callable | None = None  # (schedule, tr, model after SGD, key, shared) -> (schedule, metrics)
     hyperparameters: Callable | None = None  # schedule -> {"learning_rate": ...} for this iteration's SGD
     needs_next_obs: bool = False  # the rollout stores next_obs (before reset) and terminal

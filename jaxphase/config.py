@@ -21,7 +21,10 @@ PYFLAGS_ACTION_SPACES = ("appendix", "unit")  # as envs.pyflags.config.ACTION_BO
 FETCH_BACKENDS = ("auto", "mujoco", "mjx")  # as envs.fetch.config.BACKENDS (not imported: it loads mujoco)
 FETCH_REWARD_FORMS = ("gymnasium", "paper")
 ACTIVATIONS = ("tanh", "relu")
-METHODS = ("ppo", "temporal", "reward")
+METHODS = ("ppo", "temporal", "reward", "her_demos", "sail", "rnd")
+# the methods trained by the off-policy trainer (jaxphase.offpolicy), not by PPO's loop
+OFFPOLICY_METHODS = ("her_demos", "sail")
+HER_RELABELS = ("future", "none")  # her.relabel: HER's "future" strategy, or no relabelling (PyFlags: no goal)
 MIXINGS = ("step", "block", "prefix")  # temporal phasing V1, V2, V3
 SCHEDULES = ("dynamic", "fixed")
 # The authors' released code as named options (../shared/spec/authors-code.md), each with the appendix's value first
@@ -301,6 +304,43 @@ class RewardConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class RNDConfig:
+    """Random Network Distillation (Burda et al. 2019) on PPO (`method: rnd`); see docs/baselines.md.
+
+    A predictor network (`hidden`, `activation`, `features` outputs; appendix A.2: 2 x 32 tanh, 16) learns to
+    match a fixed, randomly initialised target network of the same shape on the next observations, normalised
+    with their own running mean/std and clipped to [-obs_clip, obs_clip]. The intrinsic reward is the squared
+    prediction error, divided by the running std of its discounted returns (`gamma_int`, never reset at an
+    episode's end). PPO's advantage is ext_coef x A_ext + int_coef x A_int: an episodic GAE of the env's reward
+    (ppo.gamma) and a non-episodic one of the intrinsic reward (gamma_int), over two value heads on the shared
+    trunk. After the PPO update the predictor takes ppo.update_epochs passes of ppo.num_minibatches minibatches
+    (Adam, `learning_rate`), each sample kept with probability `update_proportion`.
+    """
+
+    hidden: tuple[int, ...] = (32, 32)
+    activation: str = "tanh"
+    features: int = 16
+    learning_rate: float = 3e-4
+    update_proportion: float = 0.25
+    ext_coef: float = 2.0
+    int_coef: float = 1.0
+    gamma_int: float = 0.99
+    obs_clip: float = 5.0
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
+        activation=(lambda v: v in ACTIVATIONS, f"one of {', '.join(ACTIVATIONS)}"),
+        features=(_positive, "an integer >= 1"),
+        learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
+        update_proportion=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1] (the share of each minibatch kept)"),
+        ext_coef=(lambda v: v >= 0.0, "a number >= 0"),
+        int_coef=(lambda v: v >= 0.0, "a number >= 0 (0: PPO on the extrinsic advantage alone)"),
+        gamma_int=(lambda v: 0.0 <= v < 1.0, "a number in [0, 1) (the intrinsic return is never reset)"),
+        obs_clip=(_positive, "a number > 0"),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
 class PretrainConfig:
     """A warm start on the demonstrations before RL (`jaxphase pretrain`, or this block in a train config).
 
@@ -344,6 +384,130 @@ class PretrainConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class OffPolicyConfig:
+    """The off-policy learners (`method: her_demos` = DDPG, `method: sail` = TD3); see docs/baselines.md.
+
+    One iteration plays `num_envs` whole episodes (env.horizon steps each) with the deterministic actor plus
+    Gaussian noise of std `noise_eps` (and a uniform random action with probability `random_eps`), stores
+    them in a replay of `buffer_size` transitions, then takes `updates` gradient steps on minibatches of
+    `batch_size` (HER's cycle: rollouts, then n_batches updates). Targets are Polyak-averaged with `polyak`
+    (target <- polyak target + (1 - polyak) online). `action_l2`: HER's penalty on the actor's squared
+    action. `clip_return`: the critic's target is clipped to the return's range [r_min, r_max] / (1 - gamma)
+    of the env's reward (HER's clip_return). TD3 only: `policy_delay`, `target_noise`, `target_noise_clip`.
+    """
+
+    total_steps: int = 1_000_000
+    num_envs: int = 2
+    updates: int = 40
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    gamma: float = 0.98
+    polyak: float = 0.95
+    actor_learning_rate: float = 1e-3
+    critic_learning_rate: float = 1e-3
+    hidden: tuple[int, ...] = (256, 256, 256)
+    activation: str = "relu"
+    action_l2: float = 1.0
+    noise_eps: float = 0.2
+    random_eps: float = 0.3
+    clip_return: bool = True
+    normalize_observations: bool = True
+    policy_delay: int = 2
+    target_noise: float = 0.2
+    target_noise_clip: float = 0.5
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        total_steps=(_positive, "an integer >= 1"),
+        num_envs=(_positive, "an integer >= 1 (episodes per iteration)"),
+        updates=(_positive, "an integer >= 1 (gradient steps per iteration)"),
+        batch_size=(_positive, "an integer >= 1"),
+        buffer_size=(_positive, "an integer >= 1 (transitions)"),
+        gamma=(lambda v: 0.0 <= v < 1.0, "a number in [0, 1)"),
+        polyak=(lambda v: 0.0 <= v < 1.0, "a number in [0, 1)"),
+        actor_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
+        critic_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
+        hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
+        activation=(lambda v: v in ACTIVATIONS, f"one of {', '.join(ACTIVATIONS)}"),
+        action_l2=(lambda v: v >= 0.0, "a number >= 0"),
+        noise_eps=(lambda v: v >= 0.0, "a number >= 0"),
+        random_eps=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+        policy_delay=(_positive, "an integer >= 1"),
+        target_noise=(lambda v: v >= 0.0, "a number >= 0"),
+        target_noise_clip=(lambda v: v >= 0.0, "a number >= 0"),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class HERConfig:
+    """HER with demonstrations (Nair et al. 2018) on DDPG (`method: her_demos`).
+
+    `relabel`: "future" (each sampled transition gets, with probability 1 - 1/(1 + k), the goal achieved at
+    a later step of its episode, and its reward recomputed by the env's `compute_reward`) or "none" (envs
+    without goals: PyFlags). `demo_episodes` episodes of the rule demonstrator fill a separate buffer;
+    every update adds `demo_batch_size` of its transitions to the batch. The actor's loss is
+    `rl_coef` x (-Q(s, pi(s))) + `bc_coef` x sum over demonstration samples of ||pi(s) - a_demo||^2, the
+    latter only where Q(s, a_demo) > Q(s, pi(s)) when `q_filter` (Nair's Q-filter).
+    """
+
+    relabel: str = "future"
+    k: int = 4
+    demo_episodes: int = 100
+    demo_batch_size: int = 128
+    demo_noise: float = 0.0
+    rl_coef: float = 0.001
+    bc_coef: float = 0.0078
+    q_filter: bool = True
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        relabel=(lambda v: v in HER_RELABELS, f"one of {', '.join(HER_RELABELS)}"),
+        k=(lambda v: v >= 0, "an integer >= 0 (relabelled : original goals; 0: none relabelled)"),
+        demo_episodes=(_positive, "an integer >= 1"),
+        demo_batch_size=(lambda v: v >= 0, "an integer >= 0 (0: no demonstrations in the batch)"),
+        demo_noise=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+        rl_coef=(lambda v: v >= 0.0, "a number >= 0"),
+        bc_coef=(lambda v: v >= 0.0, "a number >= 0"),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class SAILConfig:
+    """SAIL (Zhu et al. 2022) on TD3 (`method: sail`).
+
+    The teacher buffer holds up to `demo_buffer_size` transitions (whole episodes) and starts with
+    `demo_episodes` episodes of the rule demonstrator. After every iteration each agent episode whose return
+    beats the worst teacher episode's enters it (a free slot first, then in place of the worst): the
+    self-adaptive part. A GAIL discriminator of (s, a) (`disc_hidden`, `disc_learning_rate`, `disc_steps`
+    steps per iteration on offpolicy.batch_size teacher and agent samples) tells teacher from agent; TD3
+    trains on the env's reward plus `disc_coef` x its logit (log D - log(1 - D)), on batches that hold
+    `teacher_batch_size` teacher samples.
+    """
+
+    demo_episodes: int = 50
+    demo_buffer_size: int = 50_000
+    teacher_batch_size: int = 64
+    demo_noise: float = 0.0
+    disc_coef: float = 0.1
+    disc_hidden: tuple[int, ...] = (128, 128)
+    disc_learning_rate: float = 3e-4
+    disc_steps: int = 5
+
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        demo_episodes=(_positive, "an integer >= 1"),
+        demo_buffer_size=(_positive, "an integer >= 1 (transitions)"),
+        teacher_batch_size=(lambda v: v >= 0, "an integer >= 0 (0: the teacher only shapes the reward)"),
+        demo_noise=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
+        disc_coef=(lambda v: v >= 0.0, "a number >= 0 (0: TD3 on the env's reward alone)"),
+        disc_hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
+        disc_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
+        disc_steps=(lambda v: v >= 0, "an integer >= 0"),
+    )
+
+    def teacher_episodes(self, horizon: int) -> int:
+        """Slots of the teacher buffer: demo_buffer_size in episodes, and at least the demonstrations."""
+        return max(self.demo_episodes, self.demo_buffer_size // horizon)
+
+
+@dataclasses.dataclass(frozen=True)
 class RunConfig:
     """Seeds, logging and checkpoint cadence."""
 
@@ -374,14 +538,33 @@ class TrainConfig:
     ppo: PPOConfig = PPOConfig()
     temporal: TemporalConfig = TemporalConfig()
     reward: RewardConfig = RewardConfig()
+    rnd: RNDConfig = RNDConfig()
     pretrain: PretrainConfig = PretrainConfig()
+    offpolicy: OffPolicyConfig = OffPolicyConfig()
+    her: HERConfig = HERConfig()
+    sail: SAILConfig = SAILConfig()
     run: RunConfig = RunConfig()
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(method=(lambda v: v in METHODS, f"one of {', '.join(METHODS)}"))
 
     @property
+    def steps_per_iteration(self) -> int:
+        """Env steps collected per iteration (per seed): PPO's batch, or the off-policy episodes."""
+        if self.method in OFFPOLICY_METHODS:
+            return self.offpolicy.num_envs * self.env_horizon
+        return self.ppo.batch_size
+
+    @property
+    def env_horizon(self) -> int:
+        """The episode length the env runs with (the Fetch envs' 50 when env.horizon is left at PyFlags')."""
+        if self.env.name.startswith("fetch-") and self.env.horizon == _GAME.horizon:
+            return 50
+        return self.env.horizon
+
+    @property
     def iterations(self) -> int:
-        return max(1, self.ppo.total_steps // self.ppo.batch_size)
+        total = self.offpolicy.total_steps if self.method in OFFPOLICY_METHODS else self.ppo.total_steps
+        return max(1, total // self.steps_per_iteration)
 
 
 def _coerce(key: str, value: Any, hint: Any) -> Any:
@@ -476,9 +659,34 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
                           f"pretrain.bc_steps >= 1")
     if cfg.pretrain.enabled and cfg.reward.demo_file and not Path(cfg.reward.demo_file).is_file():
         raise ConfigError(f"reward.demo_file={cfg.reward.demo_file!r}: no such file (pretrain reads its demonstrations)")
+    if cfg.method in OFFPOLICY_METHODS:
+        _check_offpolicy(cfg)
     if cfg.env.map_file != "default" and not Path(cfg.env.map_file).is_file():
         raise ConfigError(f"env.map_file={cfg.env.map_file!r}: no such file (or use 'default')")
     return cfg
+
+
+def _check_offpolicy(cfg: TrainConfig) -> None:
+    if cfg.env.name not in DEMONSTRATOR_ENVS:
+        raise ConfigError(f"method={cfg.method} learns from demonstrations: env.name must be one of "
+                          f"{', '.join(DEMONSTRATOR_ENVS)}, got {cfg.env.name!r}")
+    if cfg.env.name == "pyflags" and cfg.env.action_space != "unit":
+        raise ConfigError(f"env.action_space={cfg.env.action_space!r}: method={cfg.method} (a deterministic tanh "
+                          f"actor) needs 'unit' on pyflags")
+    if cfg.method == "her_demos" and cfg.her.relabel == "future" and not cfg.env.name.startswith("fetch-"):
+        raise ConfigError(f"her.relabel='future' needs a goal-conditioned env (fetch-pick-and-place, fetch-slide); "
+                          f"{cfg.env.name} has no goal: use her.relabel=none")
+    extra = cfg.her.demo_batch_size if cfg.method == "her_demos" else cfg.sail.teacher_batch_size
+    name = "her.demo_batch_size" if cfg.method == "her_demos" else "sail.teacher_batch_size"
+    if extra >= cfg.offpolicy.batch_size:
+        raise ConfigError(f"{name}={extra} is out of range: allowed less than offpolicy.batch_size "
+                          f"({cfg.offpolicy.batch_size}), which includes them")
+    if cfg.offpolicy.buffer_size < cfg.env_horizon:
+        raise ConfigError(f"offpolicy.buffer_size={cfg.offpolicy.buffer_size} is out of range: allowed at least one "
+                          f"episode (env.horizon = {cfg.env_horizon} transitions)")
+    if cfg.pretrain.enabled:
+        raise ConfigError(f"pretrain: not available for method={cfg.method} (its demonstrations enter through its "
+                          f"demonstration buffer); set pretrain.bc_steps=0 and pretrain.value_steps=0")
 
 
 def _set_path(tree: dict, dotted: str, value: Any) -> None:

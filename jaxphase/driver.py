@@ -15,10 +15,20 @@ import numpy as np
 import yaml
 
 from jaxphase.checkpoint import Checkpoints
-from jaxphase.config import ConfigError, TrainConfig, config_from_dict, config_to_dict
+from jaxphase.config import OFFPOLICY_METHODS, ConfigError, TrainConfig, config_from_dict, config_to_dict
 from jaxphase.logs import RunLog, read_metrics
 from jaxphase.plots import learning_curve
 from jaxphase.ppo.train import make_train
+
+
+def make_trainer(cfg: TrainConfig, demonstrations=None):
+    """The trainer of `cfg.method`: PPO's loop (ppo, temporal, reward) or the off-policy one (her_demos, sail).
+    Both give init_seeds / chunk_shared / algorithm.shared, which is all this driver uses."""
+    if cfg.method in OFFPOLICY_METHODS:
+        from jaxphase.offpolicy.train import make_train as make_offpolicy
+
+        return make_offpolicy(cfg)
+    return make_train(cfg, demonstrations=demonstrations)
 
 
 class TrainingDiverged(RuntimeError):
@@ -63,7 +73,10 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
             raise ConfigError(f"--resume: the config differs from the one in {stored}; resume with the same config")
     stored.write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
 
-    trainer = make_train(cfg, demonstrations=run_demonstrations(cfg, out) if resume else None)
+    if init_from is not None and cfg.method in OFFPOLICY_METHODS:
+        raise ConfigError(f"--init-from: not available for method={cfg.method} (it starts from its demonstration "
+                          f"buffer); train it from scratch")
+    trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, out) if resume else None)
     if trainer.demonstrations is not None and not (out / "demonstrations.npz").exists():
         from jaxphase.reward.demonstrations import save
 
@@ -92,7 +105,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
 
     per_chunk = cfg.run.chunk_iterations
     n_chunks = -(-cfg.iterations // per_chunk)
-    batch = cfg.ppo.batch_size
+    batch = cfg.steps_per_iteration
     total = n_chunks * per_chunk * batch
     bar = _progress(total, done_chunks * per_chunk * batch, show_progress)
     key = _summary_key(cfg)

@@ -16,7 +16,6 @@ from jaxphase import distributions
 from jaxphase.checkpoint import Checkpoints
 from jaxphase.config import ConfigError, TrainConfig, config_from_dict
 from jaxphase.envs_registry import make_env
-from jaxphase.ppo.train import make_train
 
 
 class EvalError(ValueError):
@@ -46,22 +45,29 @@ class EvalResult:
 def evaluate_policy(trainer, model, episodes: int = 8, seed: int = 0, video: str | None = None,
                     sample: bool = False) -> EvalResult:
     """Play `episodes` full episodes with the policy `model` = (params, obs_stats): its mode, or with `sample`
-    actions drawn as in training (what a phased policy's scores in docs/results.md are measured with)."""
-    env, spec, horizon = trainer.env, trainer.action_spec, trainer.config.env.horizon
+    actions drawn as in training (what a phased policy's scores in docs/results.md are measured with). For
+    an off-policy run (`jaxphase.offpolicy`) `model` is its seed's train state and the actor is deterministic."""
+    env, spec, horizon = trainer.env, trainer.action_spec, env_horizon(trainer)
+    offpolicy = hasattr(trainer, "act")
+
+    def act(obs, k):
+        if offpolicy:
+            return trainer.act(model, obs)
+        means, log_std, logits, _ = trainer.apply(model, obs)
+        action = (distributions.sample(k, means, log_std, logits) if sample
+                  else distributions.mode(means, log_std, logits))
+        return distributions.to_env(action, spec)
 
     def episode(key):
         s = env.reset(key)
 
         def body(carry, k):
             s, done = carry
-            means, log_std, logits, _ = trainer.apply(model, s.obs)
-            action = (distributions.sample(k, means, log_std, logits) if sample
-                      else distributions.mode(means, log_std, logits))
-            nxt = env.step(s, distributions.to_env(action, spec))
+            nxt = env.step(s, act(s.obs, k))
             alive = 1.0 - done
-            out = (nxt.reward * alive, (nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]) * alive,
-                   nxt.metrics.get("step_success", nxt.metrics.get("success", jnp.zeros(()))) * alive,
-                   nxt.pipeline_state)
+            m, zero = nxt.metrics, jnp.zeros(())
+            out = (nxt.reward * alive, (m.get("blue_captures", zero) - m.get("red_captures", zero)) * alive,
+                   m.get("step_success", m.get("success", zero)) * alive, nxt.pipeline_state)
             return (nxt, jnp.maximum(done, nxt.done)), out
 
         _, (r, score, success, games) = jax.lax.scan(body, (s, jnp.zeros(())),
@@ -92,16 +98,24 @@ def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | Non
         raise EvalError(f"{cfg_path}: {err}") from None
     from jaxphase.driver import run_demonstrations
 
-    trainer = make_train(cfg, demonstrations=run_demonstrations(cfg, run))
+    from jaxphase.driver import make_trainer
+
+    trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, run))
     like = jax.eval_shape(trainer.init_seeds, jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
     restored = Checkpoints(run / "checkpoints").restore_latest(like)
     if restored is None:
         raise EvalError(f"{run}: no checkpoint to evaluate")
     step, state = restored
-    model = jax.tree.map(lambda x: x[0], (state.params, state.obs_stats))  # seed 0
+    seed0 = lambda tree: jax.tree.map(lambda x: x[0], tree)
+    model = seed0(state) if hasattr(trainer, "act") else seed0((state.params, state.obs_stats))
     result = evaluate_policy(trainer, model, episodes, seed, video, sample)
     result.checkpoint = step
     return result
+
+
+def env_horizon(trainer) -> int:
+    """The episode length of the trainer's env (Fetch's 50, not PyFlags' default in the config)."""
+    return int(getattr(trainer.env, "horizon", trainer.config.env.horizon))
 
 
 def game_score(env, act, horizon: int, key: jax.Array) -> jax.Array:

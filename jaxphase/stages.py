@@ -59,6 +59,12 @@ def _check_compatible(src: TrainConfig, dst: TrainConfig, run: Path) -> None:
     if src.network != dst.network:
         raise ConfigError(f"--init-from {str(run)!r}: its network ({src.network}) differs from this config's "
                           f"({dst.network}); the parameters cannot be carried over")
+    from jaxphase.methods import INTRINSIC_VALUE_METHODS
+
+    if (src.method in INTRINSIC_VALUE_METHODS) != (dst.method in INTRINSIC_VALUE_METHODS):
+        raise ConfigError(f"--init-from {str(run)!r}: method {src.method} there, {dst.method} here: one network has "
+                          f"an intrinsic value head ({', '.join(INTRINSIC_VALUE_METHODS)}) and the other not; the "
+                          f"parameters cannot be carried over")
     if src.ppo.num_envs != dst.ppo.num_envs:
         raise ConfigError(f"--init-from {str(run)!r}: ppo.num_envs {src.ppo.num_envs} there, {dst.ppo.num_envs} "
                           f"here; the env states cannot be carried over")

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import imageio.v2 as imageio
 import numpy as np
 
 from jaxphase.config import config_to_dict, load_config
-from jaxphase.reproduce.pyflags_temporal import METHODS, preset, reproduce_pyflags_temporal
+from jaxphase.reproduce.pyflags_temporal import BASELINES, METHODS, preset, reproduce_pyflags_temporal
 
 VARIANTS = {
     "temporal_v2": {"temporal.mixing": "block", "temporal.block_steps": 4},
@@ -88,7 +89,11 @@ def test_paper_presets_carry_table_a1_and_the_spec():
     ppo = load_config("configs/pyflags/ppo.yaml")
     assert ppo.method == "ppo" and ppo.env == cfg.env  # the baseline plays the same protocol
     cpu = load_config(preset("PPO", "cpu"))
-    assert cpu.env == load_config(preset("TP V1", "cpu")).env
+    tp_env = load_config(preset("TP V1", "cpu")).env
+    assert cpu.env == tp_env
+    for name in BASELINES:  # the baselines play the same protocol (the off-policy actors in the unit action box)
+        env = load_config(preset(name, "cpu")).env
+        assert dataclasses.replace(env, action_space="appendix") == tp_env, name
 
 
 def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
@@ -97,9 +102,10 @@ def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
     assert set(summary["methods"]) == set(METHODS)
     for name, r in summary["methods"].items():
         assert np.isfinite(r["final_score"]) and np.isfinite(r["policy_score"]) and r["policy_score_se"] >= 0
-        assert name == "PPO" or np.isfinite(r["rule_distance"]), name  # logged by every TP method
+        assert name in ("PPO",) + BASELINES or np.isfinite(r["rule_distance"]), name  # logged by every TP method
         assert 0.0 <= r["final_beta"] <= 1.0 and len(r["final_beta_per_seed"]) == 2
-    assert summary["methods"]["PPO"]["final_beta"] == 1.0
+    for name in ("PPO",) + BASELINES:  # no demonstrator in control: the policy acts on every step
+        assert summary["methods"][name]["final_beta"] == 1.0, name
     assert summary["methods"]["TP V1"]["final_beta"] > 0.0  # smoke games all end 0-0: every window passes
     assert summary["methods"]["TP fixed step"]["final_beta"] > 0.0
     assert np.isfinite(summary["demonstrator_score"])

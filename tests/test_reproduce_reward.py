@@ -84,7 +84,7 @@ def test_reproduce_fetch_reward_smoke_writes_every_row_figure_and_json(tmp_path)
                                  show_progress=False)
     s = json.loads(rep.json.read_text())
     assert set(s["methods"]) == set(METHODS) == {"RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO",
-                                                 "authors' chain", "BC alone"}
+                                                 "authors' chain", "BC alone", "HER+demos", "SAIL", "RND"}
     rows = methods("pick-and-place")
     for m, r in s["methods"].items():
         assert 0.0 <= r["final_success"] <= 1.0 and len(r["final_success_per_seed"]) == 2
@@ -95,7 +95,9 @@ def test_reproduce_fetch_reward_smoke_writes_every_row_figure_and_json(tmp_path)
         for st in rows[m]:
             metrics = read_metrics(tmp_path / "runs" / st.run / "metrics.csv")
             assert np.all(np.isfinite(metrics["loss"]))
-            if "ppo" not in st.run:
+            if st.stem in ("her_demos", "sail"):
+                assert np.isfinite(metrics["critic_loss"]).all() and metrics["episodes"][0] == 2
+            elif "ppo" not in st.run and st.stem != "rnd":
                 assert np.isfinite(metrics["dense_reward"]).all() and np.nanmax(metrics["disc_acc_demo"]) <= 1.0
                 assert (tmp_path / "runs" / st.run / "demonstrations.npz").is_file()
     # The warm rows start from the one warm start; the chain's stages from each other, at the authors' w.

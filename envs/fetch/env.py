@@ -217,6 +217,21 @@ class Fetch(Env):
         del info
         return fobs.compute_reward(achieved_goal, desired_goal, self.task.distance_threshold, self.config.reward_form)
 
+    @property
+    def goal_slices(self) -> dict[str, tuple[int, int]]:
+        """Where the goals sit in the flat observation: {"achieved_goal": (start, stop), "desired_goal": ...}
+        (what HER replaces and reads)."""
+        out, start = {}, 0
+        for key, size in fobs.FLAT_LAYOUT:
+            out[key] = (start, start + size)
+            start += size
+        return {k: out[k] for k in ("achieved_goal", "desired_goal")}
+
+    @property
+    def reward_range(self) -> tuple[float, float]:
+        """The per-step reward's bounds in this env's reward form."""
+        return (-1.0, 0.0) if self.config.reward_form == "gymnasium" else (0.0, 1.0)
+
     def is_success(self, achieved: jax.Array, desired: jax.Array) -> jax.Array:
         return fobs.is_success(achieved, desired, self.task.distance_threshold)
 

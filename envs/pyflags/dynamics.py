@@ -105,6 +105,14 @@ def unit_to_appendix(action: jax.Array) -> jax.Array:
     return jnp.stack([a[..., 0], linear, fire], axis=-1)
 
 
+def appendix_to_unit(action: jax.Array) -> jax.Array:
+    """(..., 3) action in the game's convention -> Brax's [-1, 1]^3 (the inverse of `unit_to_appendix` on
+    its image): angular as is, linear 2 l - 1, fire +1 where fire >= 0.5 else -1."""
+    a = jnp.where(jnp.isnan(action), 0.0, action)
+    fire = jnp.where(a[..., 2] >= 0.5, 1.0, -1.0).astype(a.dtype)
+    return jnp.stack([jnp.clip(a[..., 0], -1.0, 1.0), 2.0 * jnp.clip(a[..., 1], 0.0, 1.0) - 1.0, fire], axis=-1)
+
+
 def initial_game(key: jax.Array, arena: Arena, cfg: PyFlagsConfig, frame_size: int, stack: int) -> GameState:
     """Both tanks at their base centres with random headings; flags at home; no bullets."""
     episode_key, heading_key = jax.random.split(key)

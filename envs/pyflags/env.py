@@ -102,6 +102,11 @@ class PyFlags(Env):
 
         return render(state.pipeline_state, self.arena(), size)
 
+    @property
+    def reward_range(self) -> tuple[float, float]:
+        """The per-step reward's bounds: -1 (red captures) to +1 (blue captures)."""
+        return (-1.0, 1.0)
+
     def game_action(self, action: jax.Array) -> jax.Array:
         """Blue's action in `config.action_space` -> the game's (angular, linear, fire) convention."""
         return dynamics.unit_to_appendix(action) if self.config.action_space == "unit" else action

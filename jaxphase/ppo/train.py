@@ -19,7 +19,7 @@ import optax
 from jaxphase.algorithm import Algorithm
 from jaxphase.config import TrainConfig
 from jaxphase.envs_registry import make_env
-from jaxphase.methods import make_algorithm
+from jaxphase.methods import INTRINSIC_VALUE_METHODS, make_algorithm
 from jaxphase.networks import ActorCritic
 from jaxphase.normalization import RunningStats
 from jaxphase.ppo.losses import gae
@@ -73,7 +73,8 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
     p = cfg.ppo
     raw_env, spec = make_env(cfg.env)
     env = brax_training.EpisodeWrapper(raw_env, episode_length=cfg.env.horizon, action_repeat=1)
-    network = ActorCritic(cfg.network, spec.n_continuous, spec.n_binary)
+    network = ActorCritic(cfg.network, spec.n_continuous, spec.n_binary,
+                          intrinsic_value=cfg.method in INTRINSIC_VALUE_METHODS)
     optimizer = make_optimizer(cfg)
 
     def _net(model, obs, method=None):
@@ -84,6 +85,7 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
     apply = lambda model, obs: _net(model, obs)
     policy = lambda model, obs: _net(model, obs, ActorCritic.policy)
     value = lambda model, obs: _net(model, obs, ActorCritic.value)
+    critic = lambda model, obs: _net(model, obs, ActorCritic.values)  # every value head: (..., heads)
     if cfg.method == "reward" and demonstrations is None:
         demonstrations = demonstrations_for(cfg, raw_env, spec)
     algo = make_algorithm(cfg, raw_env, policy, spec, demonstrations)
@@ -138,13 +140,19 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
             hyper = algo.hyperparameters(schedule)
             opt_state = with_learning_rate(opt_state, hyper["learning_rate"])
             schedule_metrics = {**schedule_metrics, **hyper}
-        values = value(model, tr["obs"])  # the critic once over the whole rollout: (T, N)
-        last_value = value(model, env_state.obs)
+        value_fn = value if algo.advantages is None else critic
+        values = value_fn(model, tr["obs"])  # the critic once over the whole rollout: (T, N) (or (T, N, heads))
+        last_value = value_fn(model, env_state.obs)
         # As in Brax: statistics updated with this rollout before the SGD passes.
         stats = state.obs_stats.update(tr["obs"]) if p.normalize_observations else state.obs_stats
-        adv, target = gae(tr["reward"], values, tr["done"], last_value, p.gamma, p.gae_lambda)
-        data = {"obs": tr["obs"], "action": tr["action"], "log_prob": tr["log_prob"], "advantage": adv,
-                "target": target, **{k: tr[k] for k in algo.data_keys}}
+        if algo.advantages is None:
+            adv, target = gae(tr["reward"], values, tr["done"], last_value, p.gamma, p.gae_lambda)
+            targets = {"advantage": adv, "target": target}
+        else:  # the method's own advantages and value targets (RND: two GAEs over two value heads)
+            schedule, targets, adv_metrics = algo.advantages(schedule, tr, values, last_value)
+            schedule_metrics = {**schedule_metrics, **adv_metrics}
+        data = {"obs": tr["obs"], "action": tr["action"], "log_prob": tr["log_prob"], **targets,
+                **{k: tr[k] for k in algo.data_keys}}
         data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
         (params, opt_state, _, _, _), losses = jax.lax.scan(
             update_epoch, (state.params, opt_state, stats, schedule, data),

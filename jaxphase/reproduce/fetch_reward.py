@@ -1,6 +1,7 @@
 """`jaxphase reproduce fetch-reward`: Figures A.4 and A.5 of the paper, at CPU or paper scale.
 
-Trains reward phasing V1 (constant), V2 (random) and plain PPO on the sparse target reward (presets in
+Trains reward phasing V1 (constant), V2 (random), plain PPO and the paper's baselines (HER with
+demonstrations on DDPG, SAIL on TD3, RND on PPO) on the sparse target reward (presets in
 configs/fetch_<task>/, seeds as one vmap, through the same driver as `jaxphase train`, so each run keeps
 its logs, checkpoints and demonstrations and `--resume` continues), measures the rule player's per-step
 success on the same protocol, and writes a figure (per-step success and beta against training steps,
@@ -64,7 +65,13 @@ def methods(task: str) -> dict[str, tuple[Stage, ...]]:
         "RP V1 appendix": (Stage("rp-v1-appendix", "reward"),),
         "PPO": (Stage("ppo", "ppo"),),
         "authors' chain": tuple(chain),
+        "HER+demos": (Stage("her-demos", "her_demos"),),
+        "SAIL": (Stage("sail", "sail"),),
+        "RND": (Stage("rnd", "rnd"),),
     }
+
+
+OFFPOLICY_STEMS = ("her_demos", "sail")
 
 
 METHODS = tuple(methods("pick-and-place")) + ("BC alone",)
@@ -75,6 +82,12 @@ SMOKE_REWARD = ["reward.disc_hidden=[16, 16]", "reward.demo_episodes=4", "reward
                 "reward.disc_epochs=1", "reward.alpha=0.25", "reward.update_every=1", "reward.late_alpha=0.25"]
 SMOKE_PRETRAIN = ["pretrain.bc_steps=20", "pretrain.value_steps=20", "pretrain.batch_size=64",
                   "pretrain.dagger_rounds=1", "pretrain.dagger_episodes=2", "pretrain.dagger_steps=10"]
+SMOKE_OFFPOLICY = ["offpolicy.hidden=[16, 16]", "offpolicy.num_envs=2", "offpolicy.updates=2", "offpolicy.batch_size=32",
+                   "offpolicy.buffer_size=1000", "offpolicy.total_steps=300", "run.chunk_iterations=3",
+                   "run.checkpoint_every=2"]
+SMOKE_DEMOS = {"her_demos": ["her.demo_episodes=2", "her.demo_batch_size=8"],
+               "sail": ["sail.demo_episodes=2", "sail.demo_buffer_size=200", "sail.teacher_batch_size=8",
+                        "sail.disc_hidden=[8]", "sail.disc_steps=1"]}
 # The paper's end values (Figures A.4, A.5) and its rule players' per-step success (spec).
 PAPER = {"pick-and-place": {"RP V1": 0.75, "RP V2": 0.035, "demonstrator": 0.36},
          "slide": {"RP V1": 0.23, "RP V2": 0.12, "demonstrator": 0.115}}
@@ -92,7 +105,9 @@ def preset(task: str, method: str, scale: str) -> Path:
 def stage_config(task: str, stage: Stage, scale: str, seeds: int) -> TrainConfig:
     path = preset_path(task, stage.stem, scale)
     overrides = [f"run.seeds={seeds}"]
-    if scale == "smoke":
+    if scale == "smoke" and stage.stem in OFFPOLICY_STEMS:
+        overrides += SMOKE_OFFPOLICY + SMOKE_DEMOS[stage.stem]
+    elif scale == "smoke":
         overrides += SMOKE + SMOKE_REWARD + (SMOKE_PRETRAIN if stage.stem == "reward_warm" else [])
     overrides += list(stage.overrides)
     cfg = load_config(path, overrides)
@@ -235,7 +250,7 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, id
     import matplotlib.pyplot as plt
 
     colours = {"RP V1": "C0", "RP V2": "C1", "PPO": "C7", "PPO (warm start)": "C2", "RP V1 appendix": "C4",
-               "authors' chain": "C5"}
+               "authors' chain": "C5", "HER+demos": "C8", "SAIL": "C9", "RND": "tab:brown"}
     fig, (ax, bx, ex) = plt.subplots(3, 1, figsize=(9, 10), sharex=True, gridspec_kw={"height_ratios": [2, 1, 1]})
     for m, cs in curves.items():
         n = min(len(c["steps"]) for c in cs)
@@ -344,7 +359,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
             run, cfg = out / st.run, configs[st.run]
             init = None if st.init_from is None else out / st.init_from
             say(f"[{job}/{n_jobs}] {m}: {preset_path(task, st.stem, scale).name} {' '.join(st.overrides)}, "
-                f"{cfg.ppo.total_steps:,} steps x {seeds} seeds{f' from {init.name}' if init else ''} -> {run}")
+                f"{cfg.iterations * cfg.steps_per_iteration:,} steps x {seeds} seeds{f' from {init.name}' if init else ''} -> {run}")
             t0 = time.perf_counter()
             continuing = resume and (run / "checkpoints").is_dir() and any((run / "checkpoints").iterdir())
             result = run_training(cfg, run, resume=continuing, show_progress=show_progress,
@@ -367,7 +382,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
             "disc_acc_policy_demo_last_active": _last_accuracies(curves[m]),
             "peak_success": float(np.mean([np.max(smooth(c["success"], max(1, len(c["success"]) // 30)))
                                            for c in curves[m]])),
-            "env_steps_per_seed": int(sum(configs[st.run].iterations * configs[st.run].ppo.batch_size
+            "env_steps_per_seed": int(sum(configs[st.run].iterations * configs[st.run].steps_per_iteration
                                           for st in stages)),
             "wall_s": round(wall, 1), "train_wall_s": round(train_wall, 1),
             "paper_final_success": PAPER[task].get(m),

@@ -1,7 +1,8 @@
 """`jaxphase reproduce pyflags-temporal`: Figures A.2 and A.3 of the paper, at CPU or paper scale.
 
 Trains temporal phasing V1, V2, V3 (the presets' default TP), the appendix-faithful V1, the authors'-code
-V1, V1 without IS, V1 with the fixed-step schedule and plain PPO (each a preset in configs/pyflags/, seeds
+V1, V1 without IS, V1 with the fixed-step schedule, plain PPO and the paper's baselines (HER with
+demonstrations on DDPG, SAIL on TD3, RND on PPO) (each a preset in configs/pyflags/, seeds
 as one vmap, through the same driver as `jaxphase train`, so every run has its logs and checkpoints and
 `--resume` continues an interrupted reproduction), measures the demonstrator on the same protocol, and
 writes one figure (game score and beta against episodes, mean and spread over seeds) and a JSON summary.
@@ -37,7 +38,12 @@ METHODS = {
     "TP no IS": "temporal_no_is",
     "TP fixed step": "temporal_fixed_step",
     "PPO": "ppo",
+    "HER+demos": "her_demos",
+    "SAIL": "sail",
+    "RND": "rnd",
 }
+BASELINES = ("HER+demos", "SAIL", "RND")
+OFFPOLICY = ("HER+demos", "SAIL")
 SCALES = ("cpu", "paper", "smoke", "demo")
 # The methods each scale trains. At paper scale the TP presets are the appendix's, so "TP V1" is it.
 SCALE_METHODS = {"cpu": tuple(METHODS), "smoke": tuple(METHODS), "demo": ("TP V1", "PPO"),
@@ -46,6 +52,13 @@ SCALE_METHODS = {"cpu": tuple(METHODS), "smoke": tuple(METHODS), "demo": ("TP V1
 SMOKE = ["env.horizon=64", "network.hidden=[16, 16]", "ppo.num_envs=4", "ppo.unroll_length=32",
          "ppo.num_minibatches=2", "ppo.update_epochs=1", "ppo.total_steps=768", "temporal.window=2",
          "temporal.fixed_interval=3", "run.chunk_iterations=3", "run.checkpoint_every=2"]
+# the off-policy baselines' smoke sizes (the PPO keys above do not reach them)
+SMOKE_OFFPOLICY = ["env.horizon=64", "offpolicy.hidden=[16, 16]", "offpolicy.num_envs=2", "offpolicy.updates=2",
+                   "offpolicy.batch_size=32", "offpolicy.buffer_size=1024", "offpolicy.total_steps=384",
+                   "run.chunk_iterations=3", "run.checkpoint_every=2"]
+SMOKE_DEMOS = {"HER+demos": ["her.demo_episodes=2", "her.demo_batch_size=8"],
+               "SAIL": ["sail.demo_episodes=2", "sail.demo_buffer_size=128", "sail.teacher_batch_size=8",
+                        "sail.disc_hidden=[8]", "sail.disc_steps=1"]}
 # demo (`make run`): the CPU presets, shorter; a few minutes on 2 cores, compilation included.
 DEMO = ["ppo.total_steps=1_200_000", "run.chunk_iterations=10", "run.checkpoint_every=4"]
 # The paper's end values (Figures A.2, A.3), for 20,480-step episodes: not comparable in size with shorter ones.
@@ -57,11 +70,13 @@ PAPER = {"TP V1": 1.6, "TP V2": -1.3, "TP V3": -2.5, "TP V1 appendix": 1.6, "TP 
 def preset(method: str, scale: str) -> Path:
     stem = METHODS[method]
     if scale != "paper":
-        stem = "ppo_temporal_cpu" if method == "PPO" else f"{stem}_cpu"
+        stem = {"PPO": "ppo_temporal_cpu", "RND": "rnd_temporal_cpu"}.get(method, f"{stem}_cpu")
     return CONFIGS / f"{stem}.yaml"
 
 
 def method_config(method: str, scale: str, seeds: int) -> TrainConfig:
+    if scale == "smoke" and method in OFFPOLICY:
+        return load_config(preset(method, scale), [f"run.seeds={seeds}"] + SMOKE_OFFPOLICY + SMOKE_DEMOS[method])
     overrides = [f"run.seeds={seeds}"] + {"smoke": SMOKE, "demo": DEMO}.get(scale, [])
     return load_config(preset(method, scale), overrides)
 
@@ -76,22 +91,26 @@ def policy_episode_scores(run: Path, cfg: TrainConfig, episodes: int, seed: int 
     """(seeds, episodes) game scores of each seed's final policy alone (beta = 1, sampled actions)."""
     from jaxphase import distributions
     from jaxphase.checkpoint import Checkpoints
-    from jaxphase.ppo.train import make_train
+    from jaxphase.driver import make_trainer
 
-    trainer = make_train(cfg)
+    trainer = make_trainer(cfg)
     like = jax.eval_shape(trainer.init_seeds, jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
     _, state = Checkpoints(run / "checkpoints").restore_latest(like)
     env, spec = trainer.env, trainer.action_spec
+    offpolicy = hasattr(trainer, "act")  # the off-policy learners' actor is deterministic: played as it is
 
     def episode(model, key):
         def act(s, k):
-            means, log_std, logits, _ = trainer.apply(model, s.obs)
+            if offpolicy:
+                return trainer.act(model, s.obs)
+            means, log_std, logits, _ = trainer.apply(model, s.obs)[:4]
             return distributions.to_env(distributions.sample(k, means, log_std, logits), spec)
 
         return game_score(env, act, cfg.env.horizon, key)
 
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
-    per_seed = jax.jit(jax.vmap(lambda m: jax.vmap(lambda k: episode(m, k))(keys)))((state.params, state.obs_stats))
+    models = state if offpolicy else (state.params, state.obs_stats)
+    per_seed = jax.jit(jax.vmap(lambda m: jax.vmap(lambda k: episode(m, k))(keys)))(models)
     return np.asarray(per_seed, dtype=float)
 
 
@@ -174,12 +193,13 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, bi
     centres = 0.5 * (edges[1:] + edges[:-1])
     panels = [("Figure A.2: variants", ["TP V1", "TP V2", "TP V3", "PPO"]),
               ("Figure A.3: ablations", ["TP V1", "TP V1 appendix", "TP V1 authors", "TP no IS", "TP fixed step",
-                                         "PPO"])]
-    if set(curves) <= {"TP V1", "PPO"}:  # the demo: one panel pair
-        panels = panels[:1]
+                                         "PPO"]),
+              ("baselines", ["TP V1", "HER+demos", "SAIL", "RND", "PPO"])]
+    panels = [(name, ms) for name, ms in panels if any(m in curves for m in ms if m not in ("TP V1", "PPO"))
+              or name.startswith("Figure A.2")]
     fig, axes = plt.subplots(2, len(panels), figsize=(max(6 * len(panels), 9), 7.5), sharex=True, squeeze=False)
     colours = {"TP V1": "C0", "TP V2": "C1", "TP V3": "C2", "TP no IS": "C3", "TP fixed step": "C4", "PPO": "C7",
-               "TP V1 appendix": "C5", "TP V1 authors": "C6"}
+               "TP V1 appendix": "C5", "TP V1 authors": "C6", "HER+demos": "C8", "SAIL": "C9", "RND": "tab:brown"}
     for col, (name, methods) in enumerate(panels):
         for row, key in enumerate(("score", "beta")):
             ax = axes[row, col]
@@ -247,7 +267,7 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
     curves, methods = {}, {}
     for i, (m, cfg) in enumerate(configs.items()):
         run = out / METHODS[m]
-        say(f"[{i + 1}/{len(configs)}] {m}: {preset(m, scale).name}, {cfg.ppo.total_steps:,} steps x {seeds} seeds "
+        say(f"[{i + 1}/{len(configs)}] {m}: {preset(m, scale).name}, {cfg.iterations * cfg.steps_per_iteration:,} steps x {seeds} seeds "
             f"-> {run}")
         t0 = time.perf_counter()
         resuming = resume and (run / "checkpoints").is_dir()
