@@ -157,6 +157,15 @@ def build_parser() -> argparse.ArgumentParser:
     ppo.add_argument("--task", choices=["pyflags", "pyflags-reach", "both"], default="both",
                      help="pyflags (against the rule player), pyflags-reach (alone, where every trainer learns) or both")
     ppo.add_argument("--json", action="store_true")
+    from jaxphase.bench.offpolicy import steps_arg as _offpolicy_steps
+
+    off = bench_sub.add_parser("offpolicy", help="DDPG + HER on FetchPickAndPlace: ours vs SB3's HerReplayBuffer "
+                                                 "(steps/s, success at equal steps)")
+    off.add_argument("--steps", type=_offpolicy_steps, default=10_000,
+                     help="env steps per trainer, a multiple of 100 (2 episodes x 50 steps), >= 200 (default 10000)")
+    off.add_argument("--no-profile", dest="profile", action="store_false",
+                     help="skip the time split (ours with 1 update per cycle, SB3's updates timed, matmul peaks)")
+    off.add_argument("--json", action="store_true")
     return parser
 
 
@@ -228,6 +237,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = bench_ppo(steps=args.steps, sb3_steps=args.sb3_steps, horizon=args.horizon, hidden=tuple(args.hidden),
                            tasks=tasks, progress=None if args.json else print)
         print(json.dumps(result) if args.json else ppo_table(result))
+        return 0
+    if args.command == "bench" and args.bench == "offpolicy":
+        from jaxphase.bench.offpolicy import bench_offpolicy, format_table as offpolicy_table
+
+        result = bench_offpolicy(steps=args.steps, profile=args.profile, progress=None if args.json else print)
+        print(json.dumps(result) if args.json else offpolicy_table(result))
         return 0
     raise AssertionError(args)  # argparse guarantees one of the above
 
