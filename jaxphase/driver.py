@@ -143,7 +143,9 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
 
         demo = demonstrator_score(cfg, episodes=16 * cfg.run.eval_episodes)[0]
     plot = learning_curve(metrics, out / "learning_curve.png", key, title,
-                          secondary="beta" if cfg.method in ("temporal", "reward") else None,
+                          secondary="beta" if cfg.method in ("temporal", "reward") else
+                          # HER's Fetch target is the episode's final success; the first panel is per step
+                          "episode_success" if cfg.method in OFFPOLICY_METHODS and key == "step_success" else None,
                           reference=None if demo is None else (demo, f"demonstrator ({demo:+.2f})"))
     result = RunResult(out, int(metrics["iteration"].max()), int(metrics["env_steps"].max()),
                        latest_finished(metrics, "episode_return"), latest_finished(metrics, "episode_score"),
