@@ -27,7 +27,7 @@ play: $(STAMP)
 	$(BIN)/jaxphase play --steps 2000 --seed 0 --video runs/play.mp4
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q --durations=20 --nbmake tests notebooks
+	$(BIN)/python -m pytest -q -n 2 --durations=20 --nbmake tests notebooks
 
 bench: $(STAMP)
 	$(BIN)/jaxphase bench env pyflags

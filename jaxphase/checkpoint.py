@@ -21,7 +21,13 @@ logging.getLogger("absl").setLevel(logging.ERROR)
 class Checkpoints:
     def __init__(self, directory: str | Path, keep: int = 3):
         self.directory = Path(directory).absolute()
-        options = ocp.CheckpointManagerOptions(max_to_keep=keep, enable_async_checkpointing=False, create=True)
+        # Several processes (jaxphase.multihost): each has its own manager over only itself, so reading needs no
+        # barrier with the others; process 0 alone saves (gathered NumPy, loadable on any device count).
+        me = jax.process_index()
+        multiprocessing = (ocp.options.MultiprocessingOptions(primary_host=me, active_processes={me})
+                           if jax.process_count() > 1 else ocp.options.MultiprocessingOptions())
+        options = ocp.CheckpointManagerOptions(max_to_keep=keep, enable_async_checkpointing=False, create=True,
+                                               multiprocessing_options=multiprocessing)
         self.manager = ocp.CheckpointManager(self.directory, options=options)
 
     def save(self, step: int, state: Any) -> None:

@@ -517,9 +517,13 @@ class RunConfig:
     checkpoint_every: int = 1
     keep_checkpoints: int = 3
     eval_episodes: int = 8
+    # JAX devices the run is split over (jaxphase.sharding): 0 = all local devices, reduced to a count that
+    # fits the seeds and env batch. Not part of the run's identity: a checkpoint resumes on any count.
+    devices: int = 0
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         seed=(lambda v: 0 <= v < 2**31, "an integer in [0, 2**31)"),
+        devices=(lambda v: v >= 0, "an integer >= 0 (0: all local devices)"),
         seeds=(_positive, "an integer >= 1"),
         chunk_iterations=(_positive, "an integer >= 1"),
         checkpoint_every=(_positive, "an integer >= 1 (chunks)"),

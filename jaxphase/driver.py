@@ -56,58 +56,75 @@ def _summary_key(cfg: TrainConfig) -> str:
 
 
 def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_progress: bool = True,
-                 init_from: str | Path | None = None) -> RunResult:
+                 init_from: str | Path | None = None) -> RunResult | None:
     """Train `cfg` into `out` (config, logs, checkpoints, plot, summary). `init_from`: a run directory whose
     newest train state this run starts from (`jaxphase.stages`); with a `pretrain:` block the warm start on
     the demonstrations runs first (`jaxphase.pretrain`). Either way the starting state is checkpoint 0, so a
-    `resume` never repeats them."""
+    `resume` never repeats them. The run is split over `cfg.run.devices` devices (`jaxphase.sharding`), and
+    over several processes when the environment starts `jax.distributed` (`jaxphase.multihost`): there
+    process 0 writes everything and returns the result, the others return None."""
+    from jaxphase import multihost, sharding
+
+    multihost.initialize()
+    primary = multihost.is_primary()  # process 0 writes every file; the others train their shards
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     stored = out / "config.yaml"
     if not resume and (out / "checkpoints").is_dir() and any((out / "checkpoints").iterdir()):
         raise ConfigError(f"--out {out} already holds a run with checkpoints: add --resume to continue it, "
                           f"or choose another --out")
     if resume and stored.exists():
         previous = config_from_dict(yaml.safe_load(stored.read_text()))
-        if previous != cfg:
+        if _identity(previous) != _identity(cfg):
             raise ConfigError(f"--resume: the config differs from the one in {stored}; resume with the same config")
-    stored.write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
-
     if init_from is not None and cfg.method in OFFPOLICY_METHODS:
         raise ConfigError(f"--init-from: not available for method={cfg.method} (it starts from its demonstration "
                           f"buffer); train it from scratch")
+    mesh = sharding.make_mesh(cfg)
+    if primary:
+        out.mkdir(parents=True, exist_ok=True)
+        stored.write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
+    say = (lambda msg: print(msg, file=sys.stderr)) if show_progress and primary else (lambda msg: None)
+    if mesh.devices > 1:
+        say(f"training on {mesh.describe()}")
+
     trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, out) if resume else None)
-    if trainer.demonstrations is not None and not (out / "demonstrations.npz").exists():
+    if primary and trainer.demonstrations is not None and not (out / "demonstrations.npz").exists():
         from jaxphase.reward.demonstrations import save
 
         save(trainer.demonstrations, out / "demonstrations.npz")  # what the discriminator was trained against
-    keys = jax.random.split(jax.random.PRNGKey(cfg.run.seed), cfg.run.seeds)
-    state = jax.jit(trainer.init_seeds)(keys)
+    # as NumPy: the same host value on every process, which jit places by the shardings below
+    keys = np.asarray(jax.random.split(jax.random.PRNGKey(cfg.run.seed), cfg.run.seeds))
+    state_sharding = mesh.state_sharding(jax.eval_shape(trainer.init_seeds, keys))
+    state = jax.jit(trainer.init_seeds, out_shardings=state_sharding)(keys)
     # One copy of the shared arrays (reward phasing's demonstrations) for all seeds, not one per seed.
-    shared = trainer.algorithm.shared
-    chunk = jax.jit(jax.vmap(trainer.chunk_shared, in_axes=(0, None)))
+    shared = sharding.put(trainer.algorithm.shared, jax.tree.map(lambda _: mesh.replicated, trainer.algorithm.shared))
+    chunk = jax.jit(jax.vmap(trainer.chunk_shared, in_axes=(0, None)),
+                    in_shardings=(state_sharding, mesh.replicated), out_shardings=(state_sharding, mesh.per_seed))
     ckpts = Checkpoints(out / "checkpoints", keep=cfg.run.keep_checkpoints)
-    log = RunLog(out, resume)
-    say = (lambda msg: print(msg, file=sys.stderr)) if show_progress else (lambda msg: None)
+    log = RunLog(out, resume) if primary else None
 
     done_chunks, restored = 0, None
     if resume:
         restored = ckpts.restore_latest(state, warn=say)
         if restored is not None:
-            done_chunks, state = restored
-            print(f"resumed from checkpoint {done_chunks} ({done_chunks * cfg.run.chunk_iterations} iterations)",
-                  file=sys.stderr)
-        log.truncate_after(done_chunks * cfg.run.chunk_iterations)
+            done_chunks, host_state = restored
+            state = sharding.put(host_state, state_sharding)
+            if primary:
+                print(f"resumed from checkpoint {done_chunks} ({done_chunks * cfg.run.chunk_iterations} iterations)",
+                      file=sys.stderr)
+        if log is not None:
+            log.truncate_after(done_chunks * cfg.run.chunk_iterations)
     if not resume or restored is None:
         state = prepare_start(cfg, trainer, state, out, init_from, say)
+        state = jax.device_put(state, state_sharding)
         if init_from is not None or cfg.pretrain.enabled:
-            ckpts.save(0, state)
+            _save(ckpts, 0, state, primary)
 
     per_chunk = cfg.run.chunk_iterations
     n_chunks = -(-cfg.iterations // per_chunk)
     batch = cfg.steps_per_iteration
     total = n_chunks * per_chunk * batch
-    bar = _progress(total, done_chunks * per_chunk * batch, show_progress)
+    bar = _progress(total, done_chunks * per_chunk * batch, show_progress and primary)
     key = _summary_key(cfg)
     start = time.perf_counter()
     sps = math.nan
@@ -115,7 +132,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
         for c in range(done_chunks, n_chunks):
             t0 = time.perf_counter()
             state, metrics = chunk(state, shared)
-            metrics = jax.device_get(metrics)
+            metrics = sharding.gather(metrics)
             dt = time.perf_counter() - t0
             if not np.all(np.isfinite(metrics["loss"])):
                 last = ckpts.steps()
@@ -124,16 +141,20 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
                     f"training diverged: the loss is not finite in chunk {c + 1} (iterations "
                     f"{c * per_chunk + 1}..{(c + 1) * per_chunk}); kept the last good {where}"
                 )
-            log.write(c * per_chunk, batch, metrics, time.perf_counter() - start)
+            if log is not None:
+                log.write(c * per_chunk, batch, metrics, time.perf_counter() - start)
             sps = per_chunk * batch * cfg.run.seeds / dt
             bar.update(per_chunk * batch, sps, _nanmean(metrics[key][:, -1]), _nanmean(metrics["episode_return"][:, -1]),
                        _nanmean(metrics["beta"][:, -1]) if "beta" in metrics else None)
             if (c + 1) % cfg.run.checkpoint_every == 0 or c + 1 == n_chunks:
-                ckpts.save(c + 1, state)
+                _save(ckpts, c + 1, state, primary)
     finally:
         bar.close()
-        log.close()
+        if log is not None:
+            log.close()
         ckpts.close()
+    if not primary:
+        return None
 
     metrics = read_metrics(out / "metrics.csv")
     title = f"{cfg.env.name} / {cfg.method}: {_label(key)}"
@@ -158,6 +179,21 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     return result
 
 
+def _identity(cfg: TrainConfig) -> TrainConfig:
+    """What must match for a run to resume: everything but how it is laid out over devices."""
+    return dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, devices=0))
+
+
+def _save(ckpts: Checkpoints, step: int, state, primary: bool) -> None:
+    """Checkpoint `step`: every process takes part in the gather, process 0 writes plain NumPy (loadable on
+    any device count)."""
+    from jaxphase.sharding import gather
+
+    host_state = gather(state)
+    if primary:
+        ckpts.save(step, host_state)
+
+
 def prepare_start(cfg: TrainConfig, trainer, state, out: Path, init_from: str | Path | None, say) -> object:
     """The fresh batched `state` with `init_from`'s carried parts, then pretrained when `cfg.pretrain` asks;
     notes in out/init_from.json and out/pretrain.json."""
@@ -165,7 +201,8 @@ def prepare_start(cfg: TrainConfig, trainer, state, out: Path, init_from: str | 
         from jaxphase.stages import initialise_from
 
         state, note = initialise_from(state, cfg, init_from)
-        (out / "init_from.json").write_text(json.dumps(note, indent=1))
+        if jax.process_index() == 0:
+            (out / "init_from.json").write_text(json.dumps(note, indent=1))
         say(f"starting from {init_from} (checkpoint {note['checkpoint']}, {note['method']}): {', '.join(note['taken'])}")
     if cfg.pretrain.enabled:
         from jaxphase.pretrain import pretrain_seeds
@@ -174,7 +211,8 @@ def prepare_start(cfg: TrainConfig, trainer, state, out: Path, init_from: str | 
         t0 = time.perf_counter()
         state, summary = pretrain_seeds(trainer, state, demos, cfg.pretrain, cfg.run.seed)
         summary["wall_s"] = round(time.perf_counter() - t0, 1)
-        (out / "pretrain.json").write_text(json.dumps(summary, indent=1))
+        if jax.process_index() == 0:
+            (out / "pretrain.json").write_text(json.dumps(summary, indent=1))
         say(f"pretrained on {demos.episodes} demonstration episodes in {summary['wall_s']:.0f} s: held-out action "
             f"MSE {summary['heldout_action_mse_before']:.4f} -> {summary['heldout_action_mse_after']:.4f}, value MSE "
             f"{summary['heldout_value_mse_before']:.3f} -> {summary['heldout_value_mse_after']:.3f}")

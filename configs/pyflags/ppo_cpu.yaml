@@ -1,7 +1,10 @@
 # Plain PPO on PyFlags at CPU scale: a short run that shows the whole pipeline on 2 cores in minutes.
 # Changes from ppo.yaml (Table A.5), all for wall time only:
 #   env.horizon 20480 -> 2048, network.hidden (512, 512) -> (128, 128), ppo.total_steps -> 300k,
-#   ppo.num_envs x unroll_length 32 x 640 -> 16 x 256 (batch 4096 instead of 20480).
+#   ppo.num_envs x unroll_length 32 x 640 -> 16 x 256 (batch 4096 instead of 20480), num_minibatches 8 -> 4,
+#   run.seeds 1 -> 2, run.checkpoint_every 4 -> 2 (chunks).
+# Also changed: env.opponent_noise 0.2 -> the env's default (red = the noise-free rule player); the phasing
+# comparisons use ppo_temporal_cpu.yaml, which keeps ppo.yaml's 0.2.
 method: ppo
 env:
   name: pyflags

@@ -28,9 +28,9 @@ def gae(rewards, values, dones, bootstrap_value, gamma: float, lam: float):
     return adv, adv + values
 
 
-def ppo_loss(params, apply_fn, batch, clip_eps: float, vf_coef: float, ent_coef: float, normalize_advantage: bool):
-    """Clipped surrogate + value loss - entropy bonus on one minibatch; returns (loss, metrics)."""
-    means, log_std, logits, value = apply_fn(params, batch["obs"])
+def clipped_policy_terms(means, log_std, logits, batch, clip_eps: float, normalize_advantage: bool):
+    """PPO's clipped surrogate, the entropy and the approximate KL on one minibatch: the policy part every
+    PPO-family loss shares (this one, RND's two-head loss). Returns (pg_loss, entropy, approx_kl)."""
     logp = distributions.log_prob(batch["action"], means, log_std, logits)
     adv = batch["advantage"]
     if normalize_advantage:
@@ -38,8 +38,15 @@ def ppo_loss(params, apply_fn, batch, clip_eps: float, vf_coef: float, ent_coef:
     log_ratio = logp - batch["log_prob"]
     ratio = jnp.exp(log_ratio)
     pg_loss = -jnp.mean(jnp.minimum(ratio * adv, jnp.clip(ratio, 1.0 - clip_eps, 1.0 + clip_eps) * adv))
-    v_loss = 0.5 * jnp.mean((value - batch["target"]) ** 2)
     ent = jnp.mean(distributions.entropy(means, log_std, logits))
-    loss = pg_loss + vf_coef * v_loss - ent_coef * ent
     approx_kl = jnp.mean((ratio - 1.0) - log_ratio)
+    return pg_loss, ent, approx_kl
+
+
+def ppo_loss(params, apply_fn, batch, clip_eps: float, vf_coef: float, ent_coef: float, normalize_advantage: bool):
+    """Clipped surrogate + value loss - entropy bonus on one minibatch; returns (loss, metrics)."""
+    means, log_std, logits, value = apply_fn(params, batch["obs"])
+    pg_loss, ent, approx_kl = clipped_policy_terms(means, log_std, logits, batch, clip_eps, normalize_advantage)
+    v_loss = 0.5 * jnp.mean((value - batch["target"]) ** 2)
+    loss = pg_loss + vf_coef * v_loss - ent_coef * ent
     return loss, {"loss": loss, "pg_loss": pg_loss, "v_loss": v_loss, "entropy": ent, "approx_kl": approx_kl}

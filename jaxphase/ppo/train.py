@@ -111,7 +111,7 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
         (_, metrics), grads = grad_fn(params, net, mb, schedule)
         updates, opt_state = optimizer.update(grads, opt_state, params)
         params = optax.apply_updates(params, updates)
-        return (params, opt_state, stats, schedule), {**metrics, "grad_norm": optax.global_norm(grads)}
+        return (params, opt_state, stats, schedule), {**metrics, "grad_norm": optax.tree.norm(grads)}
 
     def update_epoch(carry, key):
         params, opt_state, stats, schedule, data = carry

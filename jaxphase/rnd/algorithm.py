@@ -20,11 +20,11 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
-from jaxphase import distributions
 from jaxphase.algorithm import Algorithm
 from jaxphase.config import TrainConfig
 from jaxphase.distributions import ActionSpec
 from jaxphase.normalization import RunningStats
+from jaxphase.ppo.losses import clipped_policy_terms
 from jaxphase.ppo.rollout import policy_behaviour
 from jaxphase.rnd import bonus
 from jaxphase.rnd.networks import FeatureNet
@@ -45,18 +45,10 @@ def two_head_ppo_loss(params, apply_fn, batch, clip_eps: float, vf_coef: float, 
     """PPO's clipped loss with two value heads: value and target are (B, 2), (extrinsic, intrinsic), and the
     value term is 0.5 (MSE_ext + MSE_int) (Burda et al.'s sum). Returns (loss, metrics)."""
     means, log_std, logits, value = apply_fn(params, batch["obs"])
-    logp = distributions.log_prob(batch["action"], means, log_std, logits)
-    adv = batch["advantage"]
-    if normalize_advantage:
-        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-    log_ratio = logp - batch["log_prob"]
-    ratio = jnp.exp(log_ratio)
-    pg_loss = -jnp.mean(jnp.minimum(ratio * adv, jnp.clip(ratio, 1.0 - clip_eps, 1.0 + clip_eps) * adv))
+    pg_loss, ent, approx_kl = clipped_policy_terms(means, log_std, logits, batch, clip_eps, normalize_advantage)
     v_ext, v_int = 0.5 * jnp.mean((value - batch["target"]) ** 2, axis=0)
     v_loss = v_ext + v_int
-    ent = jnp.mean(distributions.entropy(means, log_std, logits))
     loss = pg_loss + vf_coef * v_loss - ent_coef * ent
-    approx_kl = jnp.mean((ratio - 1.0) - log_ratio)
     return loss, {"loss": loss, "pg_loss": pg_loss, "v_loss": v_loss, "v_loss_ext": v_ext, "v_loss_int": v_int,
                   "entropy": ent, "approx_kl": approx_kl}
 
