@@ -1,4 +1,4 @@
-"""The `jaxphase` command line: play, train, eval, reproduce and bench (speed measurements)."""
+"""The `jaxphase` command line: play, train, sweep, eval, reproduce and bench (speed measurements)."""
 
 from __future__ import annotations
 
@@ -32,6 +32,7 @@ def _int_in(low: int, high: int | None = None):
 
 
 _positive_int = _int_in(1)
+_non_negative_int = _int_in(0)
 _seed = _int_in(0, 2**32)
 
 
@@ -73,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", default=None, help="run directory (default runs/<preset name>)")
     train.add_argument("--resume", action="store_true", help="continue from the newest valid checkpoint in --out")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.add_argument("--devices", type=_non_negative_int, default=None, metavar="N",
+                       help="JAX devices to split the seeds (then each seed's envs) over; 0 = all (default: "
+                            "run.devices). On a CPU, N > 1 first splits it into N host devices")
     train.add_argument("--init-from", default=None, metavar="RUN_DIR",
                        help="start from another run's newest train state (parameters, optimiser, observation "
                             "statistics, discriminator) with this config's schedule, e.g. a `jaxphase pretrain` "
@@ -86,6 +90,19 @@ def build_parser() -> argparse.ArgumentParser:
     pre.add_argument("--seeds", type=_positive_int, default=None, help="independent warm starts (one per seed)")
     pre.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
     pre.add_argument("--quiet", action="store_true", help="no progress output")
+
+    sw = sub.add_parser("sweep", help="train a grid of hyperparameters x seeds as one program (nested vmap): "
+                                      "one CSV and one figure")
+    sw.add_argument("config", help="a preset, e.g. configs/pyflags/temporal_cpu.yaml (method ppo, temporal, reward or rnd)")
+    sw.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
+                    help="a swept key and its values, e.g. --grid ppo.learning_rate=1e-4,3e-4 (repeatable: the grid "
+                         "is the product); float keys read inside jit only (docs/scale-out.md lists them)")
+    sw.add_argument("--seeds", type=_positive_int, default=None, help="seeds per point (default: run.seeds)")
+    sw.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a config key for every point (repeatable)")
+    sw.add_argument("--out", default=None, help="directory for config.yaml, sweep.csv, sweep.png, sweep.json "
+                                                "(default runs/sweep-<preset name>)")
+    sw.add_argument("--quiet", action="store_true", help="no progress output")
 
     ev = sub.add_parser("eval", help="play episodes with a trained policy and print the score")
     ev.add_argument("run", help="a run directory written by `jaxphase train`")
@@ -157,6 +174,16 @@ def build_parser() -> argparse.ArgumentParser:
     ppo.add_argument("--task", choices=["pyflags", "pyflags-reach", "both"], default="both",
                      help="pyflags (against the rule player), pyflags-reach (alone, where every trainer learns) or both")
     ppo.add_argument("--json", action="store_true")
+    bsw = bench_sub.add_parser("sweep", help="a 16-point x 4-seed sweep against one 64-seed run of the same preset "
+                                             "(env steps/s, compile apart)")
+    bsw.add_argument("--config", default="configs/pyflags/temporal_cpu.yaml", help="the preset (default: the CPU "
+                                                                                     "temporal preset)")
+    bsw.add_argument("--points", type=_positive_int, default=16, help="grid points (default 16)")
+    bsw.add_argument("--seeds", type=_positive_int, default=4, help="seeds per point (default 4; the single run "
+                                                                    "gets points x seeds)")
+    bsw.add_argument("--chunks", type=_positive_int, default=3, help="timed chunks of each, after a warm-up (default 3)")
+    bsw.add_argument("--chunk-iterations", type=_positive_int, default=1, help="iterations per chunk (default 1)")
+    bsw.add_argument("--json", action="store_true")
     from jaxphase.bench.offpolicy import steps_arg as _offpolicy_steps
 
     off = bench_sub.add_parser("offpolicy", help="DDPG + HER on FetchPickAndPlace: ours vs SB3's HerReplayBuffer "
@@ -213,6 +240,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _demos(args)
     if args.command == "pretrain":
         return _pretrain(args)
+    if args.command == "sweep":
+        return _sweep(args)
+    if args.command == "bench" and args.bench == "sweep":
+        from jaxphase.bench.sweep import bench_sweep, format_table as sweep_table
+        from jaxphase.config import ConfigError
+
+        try:
+            result = bench_sweep(args.config, points=args.points, seeds=args.seeds, chunks=args.chunks,
+                                 chunk_iterations=args.chunk_iterations, progress=None if args.json else print)
+        except ConfigError as err:
+            return _fail(str(err))
+        print(json.dumps(result) if args.json else sweep_table(result))
+        return 0
     if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-"):
         if any(b.startswith("mjx") for b in args.backends):
             _split_cpu_for_mjx(args.cpu_devices)
@@ -247,6 +287,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     raise AssertionError(args)  # argparse guarantees one of the above
 
 
+def _split_cpu_for_trainer(devices: int) -> None:
+    """`train --devices N` on a CPU: split it into N host devices if JAX has not started (XLA_FLAGS; a
+    count already there wins). Harmless on an accelerator, whose devices are used instead."""
+    from envs.fetch import xla_flags
+
+    if not xla_flags.request_cpu_devices(devices, "--devices"):
+        print(f"note: could not split the CPU into {devices} JAX devices (XLA_FLAGS sets another count, or JAX "
+              f"has started)", file=sys.stderr)
+
+
 def _fail(message: str, code: int = 2) -> int:
     print(f"jaxphase: error: {message}", file=sys.stderr)
     return code
@@ -260,8 +310,15 @@ def _train(args: argparse.Namespace) -> int:
     overrides = list(args.overrides)
     if args.seeds is not None:
         overrides.append(f"run.seeds={args.seeds}")
+    if args.devices is not None:
+        overrides.append(f"run.devices={args.devices}")
     try:
         cfg = load_config(args.config, overrides)
+        if args.devices:
+            _split_cpu_for_trainer(args.devices)
+        from jaxphase import multihost
+
+        multihost.initialize()  # before any JAX computation
     except ConfigError as err:
         return _fail(str(err))
     out = Path(args.out or Path("runs") / Path(args.config).with_suffix("").as_posix().replace("configs/", "").replace("/", "-"))
@@ -273,6 +330,11 @@ def _train(args: argparse.Namespace) -> int:
         return _fail(str(err))
     except TrainingDiverged as err:
         return _fail(str(err), code=1)
+    if result is None:  # a process other than 0 of a multi-process run: process 0 reports
+        import jax
+
+        print(f"process {jax.process_index()} of {jax.process_count()}: done; process 0 wrote {out}")
+        return 0
     print(f"trained {result.env_steps:,} env steps x {cfg.run.seeds} seed(s) in {out}: "
           f"final return {result.final_return:.3f}, game score {result.final_score:.3f}, "
           f"success {result.final_success:.3f} (mean over seeds)")
@@ -286,6 +348,30 @@ def _train(args: argparse.Namespace) -> int:
             print(f"  {name.replace('episode_', '')} per seed: {', '.join(f'{x:.3f}' for x in v)} "
                   f"(std {np.nanstd(v):.3f}, min {np.nanmin(v):.3f}, max {np.nanmax(v):.3f})")
     print(f"learning curve: {result.plot}")
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from jaxphase.config import ConfigError, load_config
+    from jaxphase.sweep import format_points, parse_grid, run_sweep
+
+    try:
+        grid = parse_grid(args.grid)
+        cfg = load_config(args.config, args.overrides)
+        out = Path(args.out or Path("runs") / ("sweep-" + Path(args.config).stem))
+        result = run_sweep(cfg, grid, out, seeds=args.seeds, show_progress=not args.quiet)
+    except ConfigError as err:
+        return _fail(str(err))
+    print(f"swept {len(result.points)} point(s) x {args.seeds or cfg.run.seeds} seed(s) in {out} "
+          f"({result.sps:,.0f} env steps/s over the grid, compile {result.compile_s:.0f} s); final figures, mean "
+          f"over seeds:")
+    print(format_points(result, list(grid)))
+    if result.diverged:
+        where = ", ".join(f"point {d['point']} seed {d['seed']}" for d in result.diverged)
+        print(f"  diverged (loss not finite): {where}")
+    print(f"csv: {result.csv}\nfigure: {result.plot}")
     return 0
 
 
