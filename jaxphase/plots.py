@@ -23,13 +23,7 @@ def learning_curve(metrics: dict[str, np.ndarray], out: Path, key: str, title: s
         axes[0, 0].axhline(reference[0], color="k", ls="--", lw=1, label=reference[1])
     for ax, (k, sm) in zip(axes[:, 0], panels):
         _panel(ax, metrics, k, sm)
-    axes[0, 0].set_title(title)
-    axes[-1, 0].set_xlabel("env steps (per seed)")
-    fig.tight_layout()
-    out = Path(out)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _finish(fig, axes, title, out)
 
 
 def _panel(ax, metrics: dict[str, np.ndarray], key: str, smooth: int) -> None:
@@ -99,6 +93,13 @@ def sweep_curves(steps: np.ndarray, metrics: dict[str, np.ndarray], labels: list
         ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7, ncol=2 if len(labels) > 8 else 1, title="mean over seeds, min..max band",
                       title_fontsize=7)
+    return _finish(fig, axes, title, out)
+
+
+def _finish(fig, axes, title: str, out: str | Path) -> Path:
+    """Title, shared x label, layout; write `out` and close the figure."""
+    import matplotlib.pyplot as plt
+
     axes[0, 0].set_title(title)
     axes[-1, 0].set_xlabel("env steps (per seed)")
     fig.tight_layout()

@@ -168,3 +168,26 @@ def test_devices_that_do_not_fit_exit_2_in_one_line(runs, tmp_path):
         assert done.returncode == 2, done.stderr
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and needle in lines[0], done.stderr
+
+
+def test_device_layout_puts_seeds_first_then_splits_envs():
+    from jaxphase.config import ConfigError
+    from jaxphase.sharding import resolve_devices
+
+    def layout(devices, seeds=4, available=8, **extra):
+        raw = {**TINY, "run": {**TINY["run"], "seeds": seeds, "devices": devices}, **extra}
+        return resolve_devices(config_from_dict(raw), available=available)
+
+    assert layout(4) == (4, 1) and layout(2) == (2, 1) and layout(1) == (1, 1)
+    assert layout(8) == (4, 2)  # the run of test_envs_split_...: each seed's 8 envs over 2 devices
+    assert layout(8, seeds=1) == (1, 8) and layout(6, seeds=3) == (3, 2)
+    # auto: the largest device count that fits (3 seeds on 4 devices: every seed's 8 envs over 4, unless 4
+    # does not divide them, then 3 devices with a seed each)
+    assert layout(0) == (4, 2) and layout(0, seeds=3, available=4) == (1, 4)
+    assert layout(0, seeds=3, available=4, ppo={**TINY["ppo"], "num_envs": 6, "num_minibatches": 2}) == (3, 1)
+    with pytest.raises(ConfigError, match=r"run.devices=3 does not fit.*allowed values here: 0 \(auto\), 1, 2, 4, 8"):
+        layout(3)
+    fetch = {"env": {"name": "fetch-pick-and-place"}}
+    assert layout(0, **fetch) == (1, 1)
+    with pytest.raises(ConfigError, match="already splits its env batch"):
+        layout(2, **fetch)
