@@ -29,6 +29,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+def _every_step(loss: str, coef: float, target: str = "rule", *extra: str) -> list[str]:
+    """The overrides of an imitation term on every step (DAgger's labels): its loss, weight and label."""
+    return [f"temporal.demo_loss={loss}", f"temporal.imitation_coef={coef}", f"temporal.bc_target={target}",
+            "temporal.imitation_steps=all", *extra]
+
+
 GROUPS: dict[str, dict[str, list[str]]] = {
     # Which imitation objective (temporal.demo_loss), on the shipped CPU preset (appendix-faithful otherwise).
     "imitation": {
@@ -44,14 +50,22 @@ GROUPS: dict[str, dict[str, list[str]]] = {
     },
     # The strength of the imitation term that anchors every step (the choice of "imitation").
     "anchor": {
-        "all-steps coef 0.5": ["temporal.demo_loss=sil", "temporal.imitation_coef=0.5", "temporal.bc_target=rule",
-                               "temporal.imitation_steps=all"],
-        "all-steps coef 2": ["temporal.demo_loss=sil", "temporal.imitation_coef=2.0", "temporal.bc_target=rule",
-                             "temporal.imitation_steps=all"],
-        "all-steps bc coef 2": ["temporal.demo_loss=bc", "temporal.imitation_coef=2.0", "temporal.bc_target=rule",
-                                "temporal.imitation_steps=all"],
-        "all-steps coef 2 ent 0.001": ["temporal.demo_loss=sil", "temporal.imitation_coef=2.0",
-                                       "temporal.bc_target=rule", "temporal.imitation_steps=all", "ppo.ent_coef=0.001"],
+        "all-steps coef 0.5": _every_step("sil", 0.5),
+        "all-steps coef 2": _every_step("sil", 2.0),
+        "all-steps bc coef 2": _every_step("bc", 2.0),
+        "all-steps coef 2 ent 0.001": _every_step("sil", 2.0, "rule", "ppo.ent_coef=0.001"),
+    },
+    # How hard the rule labels pull, and what they say (2026-12-19/20): the old default's policy alone lost most
+    # in its fire decision (benchmarks/policy_noise.py). The rule's fire label spikes to 1 for the one step the
+    # gun is loaded (then 0 for 100 steps of reload, where the game ignores fire): rule_intent labels fire = 1
+    # through the reload, the same play.
+    "dagger": {
+        "sil coef 2 (default)": _every_step("sil", 2.0),
+        "bc coef 2": _every_step("bc", 2.0),
+        "bc coef 10": _every_step("bc", 10.0),
+        "sil coef 10": _every_step("sil", 10.0),
+        "sil coef 2 rule_intent": _every_step("sil", 2.0, "rule_intent"),
+        "bc coef 2 rule_intent": _every_step("bc", 2.0, "rule_intent"),
     },
     # The authors' code, all switches and each alone on top of the appendix preset.
     "authors": {

@@ -35,7 +35,9 @@ DEMO_QS = ("density", "constant")  # the stored behaviour probability: the noisy
 Z_FORMS = ("appendix", "authors")  # Z over demonstrator steps, or the mask inside the clip (+ L_RL / batch size)
 # temporal.demo_loss: the objective on demonstrator steps (jaxphase.temporal.imitation)
 DEMO_LOSSES = ("is", "sil", "awr", "dapg", "bc")
-BC_TARGETS = ("taken", "rule")  # imitate the action the noisy demonstrator took, or its clean rule action
+# imitate the action the noisy demonstrator took, its clean rule action, or that action with fire = 1 also while
+# the gun reloads (the same play: the game ignores fire then; a label without the step at reload 0)
+BC_TARGETS = ("taken", "rule", "rule_intent")
 IMITATION_LOG_STDS = ("learned", "fixed")  # the imitation term trains the policy's log-std too, or not
 # which steps the imitation term covers: the demonstrator's, or every step (the RL policy's labelled with the
 # rule action, as DAgger does: needs bc_target rule)
@@ -167,8 +169,11 @@ class TemporalConfig:
     demo_loss: the objective on demonstrator steps: "is" (the appendix's IS term alone) or the IS term plus
     an imitation term of weight imitation_coef on `bc_target` actions: "sil" (log-likelihood where A > 0),
     "awr" (weighted by min(exp(A / awr_temperature), awr_max_weight)), "dapg" (weight 1 - beta), "bc" (weight
-    1), each over the demonstrator's steps; imitation_log_std "fixed" keeps the term off the log-std;
-    imitation_steps "all" applies it to the RL policy's steps too, labelled with the rule action (DAgger).
+    1), each over the demonstrator's steps; bc_target "taken" (the noisy demonstrator's action), "rule" (the
+    clean rule action) or "rule_intent" (that action with fire = 1 also while the gun reloads, where the game
+    ignores fire: the same play without the one-step fire spike); imitation_log_std "fixed" keeps the term off
+    the log-std; imitation_steps "all" applies it to the RL policy's steps too, labelled with the rule action
+    (DAgger).
     log_z: the regulariser w_r log Z of the IS term is "maximise"d (the loss has - w_r log Z: guided policy
     search's objective, which keeps the policy's mass on the demonstrator's actions) or "minimise"d (the
     spec's literal + w_r log Z, kept as an ablation); docs/temporal_phasing.md says why the first is default.
@@ -635,9 +640,9 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
     if t.demo_q == "constant" and (t.demo_noise_mode != "per_step" or t.demo_jitter > 0.0):
         raise ConfigError(f"temporal.demo_q='constant' (the authors' stored q) needs temporal.demo_noise_mode="
                           f"'per_step' and temporal.demo_jitter=0, got {t.demo_noise_mode!r} and {t.demo_jitter}")
-    if t.imitation_steps == "all" and t.bc_target != "rule":
+    if t.imitation_steps == "all" and t.bc_target == "taken":
         raise ConfigError(f"temporal.imitation_steps='all' labels the RL policy's steps with the rule action: it "
-                          f"needs temporal.bc_target='rule', got {t.bc_target!r}")
+                          f"needs temporal.bc_target 'rule' or 'rule_intent', got {t.bc_target!r}")
     if cfg.method in ("temporal", "reward") and cfg.env.action_space != "appendix" and cfg.env.name.startswith("pyflags"):
         raise ConfigError(f"env.action_space={cfg.env.action_space!r}: method={cfg.method} needs 'appendix' (the rule "
                           f"demonstrator acts in the appendix's convention); 'unit' is for method=ppo")

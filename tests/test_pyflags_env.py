@@ -93,3 +93,25 @@ def test_rule_player_vs_itself_mirrored_scores_about_zero():
     print(f"rule vs rule: mean {scores.mean():+.3f} (se {se:.3f}), captures {captures.sum()}")
     assert captures.sum() >= 20
     assert abs(scores.mean()) <= 4 * se
+
+
+def test_rule_intent_fires_through_the_reload_and_otherwise_is_the_rule_action():
+    """The `bc_target: rule_intent` label: fire = 1 whenever the rule would fire with a loaded gun (enemy alive,
+    in range, no flag carried), whatever the reload; steering is the rule's, unchanged."""
+    env = PyFlags()
+    base = env.reset(jax.random.PRNGKey(7))
+    game = base.pipeline_state
+    near = game.pos.at[1].set(game.pos[0] + jnp.array([40.0, 0.0]))  # well inside FIRE_RANGE
+    cases = {  # (reload of blue, blue carries red's flag, red alive) -> (rule fire, intent fire)
+        (0, False, True): (1.0, 1.0),
+        (37, False, True): (0.0, 1.0),
+        (37, True, True): (0.0, 0.0),
+        (37, False, False): (0.0, 0.0),
+    }
+    for (reload, carrying, alive), (rule_fire, intent_fire) in cases.items():
+        g = game.replace(pos=near, reload=game.reload.at[0].set(reload),
+                         flag_carried=game.flag_carried.at[1].set(carrying), alive=game.alive.at[1].set(alive))
+        s = base.replace(pipeline_state=g)
+        rule, intent = np.asarray(env.rule_action(s)), np.asarray(env.rule_intent(s))
+        assert rule[2] == rule_fire and intent[2] == intent_fire, (reload, carrying, alive, rule, intent)
+        np.testing.assert_array_equal(intent[:2], rule[:2])

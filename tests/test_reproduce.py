@@ -112,3 +112,21 @@ def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
     image = np.asarray(imageio.imread(rep.figure))
     assert image.ndim == 3 and image[..., :3].std() > 10  # a drawn figure, not a blank canvas
     assert (tmp_path / "runs" / "temporal" / "metrics.csv").is_file()  # each method keeps its run directory
+
+
+def test_policy_alone_refuses_an_unknown_action_mode_and_the_noise_table_a_non_run(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    import pytest
+
+    from jaxphase.reproduce.pyflags_temporal import policy_episode_scores
+
+    with pytest.raises(ValueError, match="actions must be one of sampled, mean"):
+        policy_episode_scores(tmp_path, load_config("configs/pyflags/temporal_cpu.yaml"), 2, actions="greedy")
+    path = Path(__file__).parent.parent / "benchmarks" / "policy_noise.py"
+    spec = importlib.util.spec_from_file_location("policy_noise", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main([str(tmp_path)]) == 2
+    assert "not a run directory" in capsys.readouterr().err

@@ -591,3 +591,18 @@ def test_eval_sample_plays_sampled_actions_and_the_default_the_mode(tmp_path):
     sampled = evaluate_policy(trainer, model, episodes=4, seed=3, sample=True)
     assert (mode_a.mean_return, mode_a.mean_score) == (mode_b.mean_return, mode_b.mean_score)
     assert sampled.sampled and not mode_a.sampled and "sampled actions" in str(sampled)
+
+
+def test_rule_intent_label_is_the_rule_action_with_fire_held_through_the_reload():
+    """bc_target rule_intent stores the rule's steering unchanged and fire 1 on every step where the rule
+    fires or would fire with a loaded gun: never below the played rule's fire, above it while reloading."""
+    raw = {**TINY, "method": "temporal", "ppo": {**TINY["ppo"], "unroll_length": 600, "total_steps": 2400},
+           "temporal": {"demo_loss": "bc", "bc_target": "rule_intent", "imitation_steps": "all"}}
+    trainer = make_train(config_from_dict(raw))
+    assert "bc_action" in trainer.algorithm.data_keys
+    tr = jax.device_get(_rollout(trainer, trainer.init(jax.random.PRNGKey(2)), jax.random.PRNGKey(3)))
+    np.testing.assert_array_equal(tr["bc_action"][..., :2], tr["rule"][..., :2])
+    assert np.all(tr["bc_action"][..., 2] >= tr["rule"][..., 2])
+    held = (tr["bc_action"][..., 2] == 1) & (tr["rule"][..., 2] == 0)
+    fired = tr["rule"][..., 2] == 1
+    assert fired.sum() >= 1 and held.sum() > 10 * fired.sum(), (fired.sum(), held.sum())  # ~100 reload steps a shot

@@ -48,11 +48,12 @@ temporal:
   w_r_max: 0.01
   log_z: maximise          # - w_r log Z in the loss (guided policy search); the spec writes + (docs/temporal_phasing.md)
   # Departure from the appendix (docs/temporal_phasing.md, "Imitation that does not vanish"; pilots in
-  # docs/results.md): + 2 x advantage-filtered BC of the rule action on every step. temporal_appendix_cpu.yaml
-  # is the same preset without it.
-  demo_loss: sil
+  # docs/results.md): + 2 x BC of the rule action on every step (DAgger), with fire labelled 1 through the
+  # gun's reload (rule_intent: the same play; the `dagger` pilot of 2026-12-20 chose bc + rule_intent over
+  # the SIL filter and the reload-gated label). temporal_appendix_cpu.yaml is the same preset without it.
+  demo_loss: bc
   imitation_coef: 2.0
-  bc_target: rule
+  bc_target: rule_intent
   imitation_steps: all
 run:
   seed: 0

@@ -131,6 +131,10 @@ class PyFlags(Env):
         """Blue's deterministic rule-player action."""
         return rules.rule_action(state.pipeline_state, self.arena(), tank=0)
 
+    def rule_intent(self, state: State) -> jax.Array:
+        """Blue's rule action with fire = 1 also while reloading, where the game ignores it: the same play."""
+        return rules.rule_action(state.pipeline_state, self.arena(), tank=0, hold_while_reloading=False)
+
 
 def wrap_for_training(env: PyFlags, episode_length: int | None = None) -> Env:
     """Brax's training wrappers (vmap, time limit at the horizon, auto-reset)."""

@@ -23,8 +23,12 @@ ACTION_LOW = (-1.0, 0.0, 0.0)
 ACTION_HIGH = (1.0, 1.0, 1.0)
 
 
-def rule_action(game: GameState, arena: Arena, tank: int) -> jax.Array:
-    """Deterministic rule action (angular, linear, fire) of `tank` (0 blue, 1 red): a static index."""
+def rule_action(game: GameState, arena: Arena, tank: int, hold_while_reloading: bool = True) -> jax.Array:
+    """Deterministic rule action (angular, linear, fire) of `tank` (0 blue, 1 red): a static index.
+
+    `hold_while_reloading=False` gives the same play with fire = 1 also while the gun reloads (the game
+    ignores fire then): a label without the one-step spike at reload 0, for imitation (`bc_target: rule_intent`).
+    """
     me, enemy = tank, 1 - tank
     pos = game.pos[me]
     to_enemy = game.pos[enemy] - pos
@@ -35,7 +39,7 @@ def rule_action(game: GameState, arena: Arena, tank: int) -> jax.Array:
     chase = enemy_alive & (enemy_dist < ENGAGE_RANGE)
     target = jnp.where(chase, game.pos[enemy], game.flag_pos[enemy])
     target = jnp.where(carrying, arena.base_centres[me], target)
-    fire = ~carrying & enemy_alive & (enemy_dist < FIRE_RANGE) & (game.reload[me] == 0)
+    fire = ~carrying & enemy_alive & (enemy_dist < FIRE_RANGE) & ((game.reload[me] == 0) | (not hold_while_reloading))
 
     d = target - pos
     dist = jnp.sqrt(jnp.sum(d * d))

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from jaxphase.config import ConfigError, TrainConfig, load_config
@@ -87,8 +88,18 @@ def policy_score(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321) 
     return [float(x) for x in policy_episode_scores(run, cfg, episodes, seed).mean(axis=1)]
 
 
-def policy_episode_scores(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321) -> np.ndarray:
-    """(seeds, episodes) game scores of each seed's final policy alone (beta = 1, sampled actions)."""
+ACTION_MODES = ("sampled", "mean", "mean-steering", "mean-fire", "mean-steering-rule-fire", "rule-steering-mean-fire")
+
+
+def policy_episode_scores(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321,
+                          actions: str = "sampled") -> np.ndarray:
+    """(seeds, episodes) game scores of each seed's final policy alone (beta = 1). `actions`: "sampled" as in
+    training (the reported score), "mean" the most likely action, "mean-steering" / "mean-fire" the most likely
+    value of those dims and the others sampled (where the policy's noise costs), and the most likely action
+    with the rule player's fire or steering put in (which of the policy's decisions costs most; PyFlags only;
+    benchmarks/policy_noise.py)."""
+    if actions not in ACTION_MODES:
+        raise ValueError(f"actions must be one of {', '.join(ACTION_MODES)}, got {actions!r}")
     from jaxphase import distributions
     from jaxphase.checkpoint import Checkpoints
     from jaxphase.driver import make_trainer
@@ -104,7 +115,17 @@ def policy_episode_scores(run: Path, cfg: TrainConfig, episodes: int, seed: int 
             if offpolicy:
                 return trainer.act(model, s.obs)
             means, log_std, logits, _ = trainer.apply(model, s.obs)[:4]
-            return distributions.to_env(distributions.sample(k, means, log_std, logits), spec)
+            drawn = distributions.sample(k, means, log_std, logits)
+            steering = np.arange(drawn.shape[-1]) < means.shape[-1]
+            if actions in ("mean", "mean-steering", "mean-fire"):
+                use_mode = {"mean": np.ones_like(steering), "mean-steering": steering, "mean-fire": ~steering}[actions]
+                drawn = jnp.where(use_mode, distributions.mode(means, log_std, logits), drawn)
+            played = distributions.to_env(drawn, spec)
+            if actions.startswith("mean-steering-rule") or actions.startswith("rule-steering"):
+                best = distributions.to_env(distributions.mode(means, log_std, logits), spec)
+                rule = env.rule_action(s)
+                played = jnp.where(steering, best, rule) if actions.startswith("mean") else jnp.where(steering, rule, best)
+            return played
 
         return game_score(env, act, cfg.env.horizon, key)
 

@@ -41,6 +41,7 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
     demonstrator = jax.vmap(lambda s, k: raw_env.demonstrator(s, k, t.demo_noise, t.demo_jitter,
                                                               t.demo_noise_mode == "per_step"))
     rule_action = jax.vmap(raw_env.rule_action)
+    rule_intent = jax.vmap(raw_env.rule_intent) if t.bc_target == "rule_intent" else None
     half_width = tuple(0.5 * (h - l) for l, h in zip(spec.low, spec.high))
 
     def init_schedule(key: jax.Array) -> TemporalState:
@@ -67,6 +68,8 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
         extras = {"demo": 1.0 - rl.astype(action.dtype), "rule": rule_stored}
         if t.bc_target == "rule":
             extras["bc_action"] = rule_stored
+        elif t.bc_target == "rule_intent":
+            extras["bc_action"] = distributions.from_env(rule_intent(env_state), spec)
         return stored, env_action, behaviour_log_prob, extras, schedule.replace(control=rl)
 
     def loss(params, net, mb, schedule: TemporalState):
@@ -91,6 +94,6 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
                    "phase_episodes": new.episodes.astype(jnp.float32)}
         return schedule.replace(phase=new), metrics
 
-    data_keys = ("demo", "rule") + (("bc_action",) if t.bc_target == "rule" else ())
+    data_keys = ("demo", "rule") + (("bc_action",) if t.bc_target != "taken" else ())
     return Algorithm(init_schedule=init_schedule, behaviour=behaviour, loss=loss, update_schedule=update_schedule,
                      data_keys=data_keys, relabel=scale_reward if t.reward_scale != 1.0 else None)
