@@ -1,7 +1,7 @@
 """Startup against seed count, and throughput against device count, of the CPU temporal preset (issue 24).
 
     python benchmarks/scale_out.py startup [--seeds 4 64] [--init map vmap]
-    python benchmarks/scale_out.py devices [--devices 1 2 4] [--seeds 64]
+    python benchmarks/scale_out.py devices [--devices 1 2 4] [--seeds 64] [--batching vmap map]
 
 Each measurement runs in a fresh process (no compile cache, its own forced host-device count) and prints
 one JSON line; the parent prints the table and the ratios.
@@ -11,7 +11,9 @@ one JSON line; the parent prints the table and the ratios.
   `--init map` initialises the seeds by a sequential `lax.map` (the trainer's way until 2026-12-18), `vmap`
   by `jit(vmap(init))`.
 - `devices`: env steps/s and seed-iterations/s of the driver's sharded chunk (`jaxphase.sharding`) on 1, 2, 4
-  host devices of the same 2 cores, median over the steady chunks.
+  host devices of the same 2 cores, median over the steady chunks. `--batching vmap map` measures both
+  `run.seed_batching` layouts (map: each seed alone in the one-seed program, bit for bit on any device count;
+  its chunk compiles inside the first chunk, once per device) and prints map / vmap.
 """
 
 from __future__ import annotations
@@ -52,9 +54,10 @@ def _child(args) -> dict:
     t["init_run_s"] = time.perf_counter() - t0
     shared = trainer.algorithm.shared
     t0 = time.perf_counter()
-    chunk = jax.jit(jax.vmap(trainer.chunk_shared, in_axes=(0, None)), in_shardings=(sharding, mesh.replicated),
-                    out_shardings=(sharding, mesh.per_seed)).lower(state, shared).compile()
-    t["chunk_compile_s"] = time.perf_counter() - t0
+    chunk = mesh.over_seeds(trainer.chunk_shared, sharding, args.batching)
+    if args.batching == "vmap":
+        chunk = chunk.lower(state, shared).compile()
+    t["chunk_compile_s"] = time.perf_counter() - t0  # map: compiled in the first chunk (once per device)
     runs = []
     for _ in range(args.chunks):
         t0 = time.perf_counter()
@@ -68,18 +71,21 @@ def _child(args) -> dict:
     steps = cfg.steps_per_iteration * cfg.run.chunk_iterations * cfg.run.seeds
     t["sps"] = steps / steady
     t["seed_iterations_per_s"] = cfg.run.chunk_iterations * cfg.run.seeds / steady
-    return {"seeds": args.seeds, "init": args.init, "devices": mesh.devices, "mesh": list(mesh.shape),
+    return {"seeds": args.seeds, "init": args.init, "batching": args.batching, "devices": mesh.devices,
+            "mesh": list(mesh.shape),
             "chunk_iterations": cfg.run.chunk_iterations, **{k: round(v, 2) for k, v in t.items()}}
 
 
-def _spawn(config: str, seeds: int, init: str, devices: int, chunk_iterations: int, chunks: int) -> dict:
+def _spawn(config: str, seeds: int, init: str, devices: int, chunk_iterations: int, chunks: int,
+           batching: str = "vmap") -> dict:
     env = dict(os.environ)
     flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith("--xla_force_host_platform_device_count")]
     if devices > 1:
         flags.append(f"--xla_force_host_platform_device_count={devices}")
     env["XLA_FLAGS"] = " ".join(flags)
     cmd = [sys.executable, __file__, "_child", "--config", config, "--seeds", str(seeds), "--init", init,
-           "--devices", str(devices), "--chunk-iterations", str(chunk_iterations), "--chunks", str(chunks)]
+           "--devices", str(devices), "--chunk-iterations", str(chunk_iterations), "--chunks", str(chunks),
+           "--batching", batching]
     try:
         done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=TIMEOUT_S)
     except subprocess.TimeoutExpired:
@@ -96,11 +102,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, nargs="+", default=None)
     ap.add_argument("--init", nargs="+", choices=["map", "vmap"], default=None)
     ap.add_argument("--devices", type=int, nargs="+", default=None)
+    ap.add_argument("--batching", nargs="+", choices=["vmap", "map"], default=None)
     ap.add_argument("--chunk-iterations", type=int, default=2)
     ap.add_argument("--chunks", type=int, default=3)
     args = ap.parse_args()
     if args.mode == "_child":
         args.seeds, args.init, args.devices = args.seeds[0], args.init[0], args.devices[0]
+        args.batching = (args.batching or ["vmap"])[0]
         print(json.dumps(_child(args)))
         return
     if args.mode == "startup":
@@ -118,12 +126,20 @@ def main() -> None:
                       f"{mine[-1]['startup_s'] / mine[0]['startup_s']:.2f}x")
     else:
         seeds = (args.seeds or [64])[0]
-        rows = [_spawn(args.config, seeds, (args.init or ["vmap"])[0], d, args.chunk_iterations, args.chunks)
-                for d in (args.devices or [1, 2, 4])]
-        print(f"{'devices':>7} {'mesh':>7} | env steps/s | seed-iterations/s | ratio to 1 device | startup")
+        rows = [_spawn(args.config, seeds, (args.init or ["vmap"])[0], d, args.chunk_iterations, args.chunks, b)
+                for b in (args.batching or ["vmap"]) for d in (args.devices or [1, 2, 4])]
+        print(f"{'batching':>8} {'devices':>7} {'mesh':>7} | env steps/s | seed-iterations/s | ratio to 1 device | "
+              f"startup | first chunk")
         for r in rows:
-            print(f"{r['devices']:>7} {str(tuple(r['mesh'])):>7} | {r['sps']:11,.0f} | {r['seed_iterations_per_s']:17.2f} |"
-                  f" {r['sps'] / rows[0]['sps']:17.2f} | {r['startup_s']:5.1f} s")
+            base = next(x for x in rows if x["batching"] == r["batching"])
+            print(f"{r['batching']:>8} {r['devices']:>7} {str(tuple(r['mesh'])):>7} | {r['sps']:11,.0f} | "
+                  f"{r['seed_iterations_per_s']:17.2f} | {r['sps'] / base['sps']:17.2f} | {r['startup_s']:5.1f} s | "
+                  f"{r['first_chunk_s']:9.1f} s")
+        for r in rows:
+            if r["batching"] == "map":
+                v = next((x for x in rows if x["batching"] == "vmap" and x["devices"] == r["devices"]), None)
+                if v is not None:
+                    print(f"{r['devices']} device(s): map / vmap env steps/s = {r['sps'] / v['sps']:.2f}x")
     print(json.dumps(rows))
 
 

@@ -38,6 +38,7 @@ DEMO_LOSSES = ("is", "sil", "awr", "dapg", "bc")
 # imitate the action the noisy demonstrator took, its clean rule action, or that action with fire = 1 also while
 # the gun reloads (the same play: the game ignores fire then; a label without the step at reload 0)
 BC_TARGETS = ("taken", "rule", "rule_intent")
+SEED_BATCHINGS = ("vmap", "map")  # run.seed_batching: seeds vmapped, or one at a time (lax.map)
 IMITATION_LOG_STDS = ("learned", "fixed")  # the imitation term trains the policy's log-std too, or not
 # which steps the imitation term covers: the demonstrator's, or every step (the RL policy's labelled with the
 # rule action, as DAgger does: needs bc_target rule)
@@ -525,10 +526,15 @@ class RunConfig:
     # JAX devices the run is split over (jaxphase.sharding): 0 = all local devices, reduced to a count that
     # fits the seeds and env batch. Not part of the run's identity: a checkpoint resumes on any count.
     devices: int = 0
+    # How a device runs its seeds: "vmap" (all at once, one batched program: the fastest) or "map" (one after
+    # the other, the program of one seed: the same seed gives the same bits on any device count). Layout only,
+    # like `devices`: a run resumes under either.
+    seed_batching: str = "vmap"
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         seed=(lambda v: 0 <= v < 2**31, "an integer in [0, 2**31)"),
         devices=(lambda v: v >= 0, "an integer >= 0 (0: all local devices)"),
+        seed_batching=(lambda v: v in SEED_BATCHINGS, f"one of {', '.join(SEED_BATCHINGS)}"),
         seeds=(_positive, "an integer >= 1"),
         chunk_iterations=(_positive, "an integer >= 1"),
         checkpoint_every=(_positive, "an integer >= 1 (chunks)"),

@@ -98,8 +98,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     state = jax.jit(trainer.init_seeds, out_shardings=state_sharding)(keys)
     # One copy of the shared arrays (reward phasing's demonstrations) for all seeds, not one per seed.
     shared = sharding.put(trainer.algorithm.shared, jax.tree.map(lambda _: mesh.replicated, trainer.algorithm.shared))
-    chunk = jax.jit(jax.vmap(trainer.chunk_shared, in_axes=(0, None)),
-                    in_shardings=(state_sharding, mesh.replicated), out_shardings=(state_sharding, mesh.per_seed))
+    chunk = mesh.over_seeds(trainer.chunk_shared, state_sharding, cfg.run.seed_batching)
     ckpts = Checkpoints(out / "checkpoints", keep=cfg.run.keep_checkpoints)
     log = RunLog(out, resume) if primary else None
 
@@ -181,7 +180,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
 
 def _identity(cfg: TrainConfig) -> TrainConfig:
     """What must match for a run to resume: everything but how it is laid out over devices."""
-    return dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, devices=0))
+    return dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, devices=0, seed_batching="vmap"))
 
 
 def _save(ckpts: Checkpoints, step: int, state, primary: bool) -> None:
@@ -288,14 +287,14 @@ def _nanmean(x) -> float:
 class _progress:
     """A tqdm bar over env steps showing SPS and the latest episode figures (ETA comes from tqdm)."""
 
-    def __init__(self, total: int, initial: int, enabled: bool):
+    def __init__(self, total: int, initial: int, enabled: bool, desc: str = "train"):
         self.bar = None
         self.last = (math.nan, math.nan)
         if enabled:
             from tqdm import tqdm
 
             self.bar = tqdm(total=total, initial=initial, unit="step", unit_scale=True, file=sys.stderr,
-                            dynamic_ncols=True, desc="train")
+                            dynamic_ncols=True, desc=desc)
 
     def update(self, steps: int, sps: float, headline: float, ret: float, beta: float | None = None) -> None:
         # Episodes end only every few chunks on long horizons: show the latest finished ones.

@@ -6,9 +6,12 @@ axis is `ppo.num_envs`) are also split over `envs`. Everything else is left to X
 (GSPMD): where a seed spans devices, its loss is a mean over a batch split over `envs`, so the gradient
 XLA computes is the average of the devices' partial gradients, reduced across them.
 
-With only `seeds` split (envs axis of size 1) every device runs whole seeds, the same program on fewer of
-them: the metrics are bit-identical to one device (tests/test_scale_out.py). With `envs` split the batch
-reductions change order: equal within float tolerance.
+With only `seeds` split (envs axis of size 1) every device runs whole seeds. Vmapped (`run.seed_batching:
+vmap`, the default) a device runs one batched program for the seeds it holds, which XLA:CPU compiles for that
+count: the metrics equal one device's to float32 rounding, not bit for bit. With `seed_batching: map` each
+device runs its own seeds one after the other, each in the same compiled one-seed program: bit for bit on
+any device count (tests/test_scale_out.py). With `envs` split the batch reductions change order: equal
+within float tolerance.
 
 Several processes (`jaxphase.multihost`) see one global mesh of all their devices; `gather` brings a
 sharded tree back to NumPy on every process, `put` places a host tree (e.g. a restored checkpoint, which is
@@ -22,6 +25,7 @@ import math
 from typing import Any
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
@@ -68,6 +72,53 @@ class TrainMesh:
 
         return jax.tree_util.tree_map_with_path(leaf, like)
 
+    def over_seeds(self, chunk: Any, state_sharding: Any, seed_batching: str = "vmap") -> Any:
+        """`chunk(state, shared) -> (state, metrics)` of one seed, over the batched state on this mesh: one
+        program vmapped over the seeds ("vmap"), or each device's own seeds one at a time ("map", whole seeds
+        per device; see `_map_per_device`)."""
+        if seed_batching == "vmap":
+            return jax.jit(jax.vmap(chunk, in_axes=(0, None)), in_shardings=(state_sharding, self.replicated),
+                           out_shardings=(state_sharding, self.per_seed))
+        if self.mesh.shape[ENVS] > 1:
+            raise ConfigError("run.seed_batching='map' runs whole seeds on each device: the layout splits "
+                              "each seed's envs; use run.devices dividing run.seeds, or seed_batching 'vmap'")
+        return self._one_seed_at_a_time(jax.jit(chunk))
+
+    def _one_seed_at_a_time(self, one_seed: Any) -> Any:
+        """Run the one-seed program `one_seed` on every seed, each on the device that holds it, and put the
+        results back together as global arrays. Measured on XLA:CPU, both alternatives give float32-rounding
+        gaps between device counts: `shard_map` (a program partitioned for several devices compiles
+        differently from the one-device program) and `lax.map` over a device's seeds (its trip count, 4 seeds
+        or 1, changes the compiled loop body). Here every seed runs the very same compiled program."""
+        per_seed = self.per_seed
+        placed: dict = {}  # the shared arrays (reward phasing's demonstrations), copied to each device once
+
+        def run(state: Any, shared: Any) -> tuple[Any, Any]:
+            leaves, treedef = jax.tree.flatten(state)
+            shards = sorted(leaves[0].addressable_shards, key=lambda sh: sh.index[0].start or 0)
+            states, metrics = [], []
+            for shard in shards:  # dispatch is asynchronous: the devices run at once
+                device = shard.device
+                mine = [next(sh.data for sh in x.addressable_shards if sh.device == device) for x in leaves]
+                if (id(shared), device) not in placed:
+                    placed[(id(shared), device)] = jax.device_put(shared, device)
+                shared_here = placed[(id(shared), device)]
+                # device_put: plain one-device arrays, as the stacked results of a chunk are (a shard keeps its
+                # mesh in its type, and the one-seed program would compile twice)
+                outs = [one_seed(jax.tree.unflatten(treedef, [jax.device_put(x[i], device) for x in mine]), shared_here)
+                        for i in range(mine[0].shape[0])]
+                states.append(jax.tree.map(lambda *xs: jnp.stack(xs), *[o[0] for o in outs]))
+                metrics.append(jax.tree.map(lambda *xs: jnp.stack(xs), *[o[1] for o in outs]))
+            seeds = leaves[0].shape[0]
+
+            def assemble(sharding, *parts):
+                return jax.make_array_from_single_device_arrays((seeds,) + parts[0].shape[1:], sharding, list(parts))
+
+            return (jax.tree.map(lambda x, *parts: assemble(x.sharding, *parts), state, *states),
+                    jax.tree.map(lambda *parts: assemble(per_seed, *parts), *metrics))
+
+        return run
+
     def describe(self) -> str:
         s, e = self.shape
         kind = jax.devices()[0].platform
@@ -96,11 +147,12 @@ def resolve_devices(cfg: TrainConfig, available: int | None = None) -> tuple[int
     fetch = cfg.env.name.startswith("fetch-")
     offpolicy = cfg.method in OFFPOLICY_METHODS
     num_envs = 0 if offpolicy else cfg.ppo.num_envs
+    whole_seeds = offpolicy or cfg.run.seed_batching == "map"  # a seed's envs stay on one device
 
     def layout(n: int) -> tuple[int, int] | None:
         s = math.gcd(seeds, n)
         e = n // s
-        if e > 1 and (offpolicy or num_envs % e):
+        if e > 1 and (whole_seeds or num_envs % e):
             return None
         return s, e
 
@@ -121,6 +173,7 @@ def resolve_devices(cfg: TrainConfig, available: int | None = None) -> tuple[int
     if found is None:
         fits = [n for n in range(1, available + 1) if layout(n) is not None]
         why = ("an off-policy method splits only its seeds: run.devices must divide run.seeds" if offpolicy else
+               "run.seed_batching='map' splits only the seeds: run.devices must divide run.seeds" if whole_seeds else
                f"the devices left after splitting {seeds} seed(s) must divide ppo.num_envs={num_envs}")
         raise ConfigError(f"run.devices={requested} does not fit: {why}; allowed values here: 0 (auto), "
                           f"{', '.join(map(str, fits))}")

@@ -182,6 +182,12 @@ def make_grid(base: TrainConfig, grid: Mapping[str, Sequence[float]]) -> Grid:
     if base.method in OFFPOLICY_METHODS:
         raise ConfigError(f"sweep: method={base.method} runs on the off-policy trainer, which the sweep does not "
                           f"support; methods: {', '.join(PPO_LOOP)}")
+    if base.run.devices > 1:
+        raise ConfigError(f"run.devices={base.run.devices}: jaxphase sweep trains its points x seeds as one program "
+                          f"on one device (its nested vmap is not sharded); allowed values: 0 or 1")
+    if base.run.seed_batching != "vmap":
+        raise ConfigError(f"run.seed_batching={base.run.seed_batching!r}: jaxphase sweep vmaps its seeds; "
+                          f"allowed value: vmap")
     for key in grid:
         check_key(key, base.method)
     keys = tuple(grid)
@@ -338,7 +344,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
     per_chunk = cfg.run.chunk_iterations
     n_chunks = -(-cfg.iterations // per_chunk)
     batch = cfg.steps_per_iteration
-    bar = _progress(n_chunks * per_chunk * batch * n_points * seeds, 0, show_progress)
+    bar = _progress(n_chunks * per_chunk * batch * n_points * seeds, 0, show_progress, desc="sweep")
     summary_key = _summary_key(cfg)
     history: dict[str, list[np.ndarray]] = {}
     columns = None

@@ -2,7 +2,7 @@
 into host devices (`--devices N` sets --xla_force_host_platform_device_count=N before JAX starts):
 
 - seeds over 4 devices: the metrics and parameters of 1 device, to float32 rounding (why not bit for bit:
-  in the first test);
+  in the first test), and bit for bit with `run.seed_batching: map`;
 - 4 seeds over 8 devices (each seed's envs split in 2, gradients reduced across devices): within tolerance;
 - a checkpoint written on 4 devices resumes on 1;
 - two processes on localhost (`jax.distributed`, 2 devices each) train one run together and match the
@@ -108,6 +108,20 @@ def test_seeds_over_4_devices_match_1_device(runs):
     _assert_params_close(runs["one"], runs["four"], rtol=1e-5, atol=1e-6)
 
 
+def test_seeds_one_at_a_time_are_bit_identical_on_1_and_4_devices(runs, tmp_path):
+    # run.seed_batching: map: each seed runs alone in the same compiled one-seed program, on whichever device
+    # holds it, so the count a device holds never reaches XLA's compilation
+    one, four = tmp_path / "map_one", tmp_path / "map_four"
+    _train(runs["file"], one, "--devices", "1", "--set", "run.seed_batching=map")
+    _train(runs["file"], four, "--devices", "4", "--set", "run.seed_batching=map")
+    assert _rows(one) == _rows(four)
+    (sa, pa), (sb, pb) = _params(one), _params(four)
+    assert sa == sb
+    for x, y in zip(pa, pb):
+        np.testing.assert_array_equal(x, y)
+    _assert_close(_rows(runs["one"]), _rows(one), rtol=1e-5, atol=1e-6)  # and vmap's result to rounding
+
+
 def test_envs_split_over_devices_match_within_float_tolerance(runs):
     # 4 seeds on 8 devices: each seed's 8 envs over 2 devices, its gradient reduced across them by XLA
     _assert_close(_rows(runs["one"]), _rows(runs["eight"]), rtol=1e-4, atol=1e-5)
@@ -191,3 +205,11 @@ def test_device_layout_puts_seeds_first_then_splits_envs():
     assert layout(0, **fetch) == (1, 1)
     with pytest.raises(ConfigError, match="already splits its env batch"):
         layout(2, **fetch)
+    # seed_batching map keeps each seed on one device: auto stops at the seeds, an env split is refused
+    def whole(devices, seeds=4):
+        raw = {**TINY, "run": {**TINY["run"], "seeds": seeds, "devices": devices, "seed_batching": "map"}}
+        return resolve_devices(config_from_dict(raw), available=8)
+
+    assert whole(0) == (4, 1) and whole(2) == (2, 1) and whole(0, seeds=3) == (3, 1)
+    with pytest.raises(ConfigError, match=r"run.devices=8 does not fit: run.seed_batching='map' splits only the seeds"):
+        whole(8)

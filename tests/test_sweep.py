@@ -162,6 +162,8 @@ BAD_GRIDS = [
     (["--grid", "temporal.reward_scale=1,100"], "relabels"),
     (["--grid", "reward.alpha=0.1,0.2"], "has no effect with method=temporal"),
     ([], "no --grid"),
+    (["--grid", "ppo.ent_coef=0.1", "--set", "run.devices=2"], "run.devices=2: jaxphase sweep"),
+    (["--grid", "ppo.ent_coef=0.1", "--set", "run.seed_batching=map"], "allowed value: vmap"),
 ]
 
 
