@@ -38,7 +38,7 @@ DEMO_LOSSES = ("is", "sil", "awr", "dapg", "bc")
 # imitate the action the noisy demonstrator took, its clean rule action, or that action with fire = 1 also while
 # the gun reloads (the same play: the game ignores fire then; a label without the step at reload 0)
 BC_TARGETS = ("taken", "rule", "rule_intent")
-SEED_BATCHINGS = ("vmap", "map")  # run.seed_batching: seeds vmapped, or one at a time (lax.map)
+SEED_BATCHINGS = ("vmap", "map")  # run.seed_batching: seeds vmapped, or each alone in the one-seed program
 IMITATION_LOG_STDS = ("learned", "fixed")  # the imitation term trains the policy's log-std too, or not
 # which steps the imitation term covers: the demonstrator's, or every step (the RL policy's labelled with the
 # rule action, as DAgger does: needs bc_target rule)

@@ -75,7 +75,7 @@ class TrainMesh:
     def over_seeds(self, chunk: Any, state_sharding: Any, seed_batching: str = "vmap") -> Any:
         """`chunk(state, shared) -> (state, metrics)` of one seed, over the batched state on this mesh: one
         program vmapped over the seeds ("vmap"), or each device's own seeds one at a time ("map", whole seeds
-        per device; see `_map_per_device`)."""
+        per device; see `_one_seed_at_a_time`)."""
         if seed_batching == "vmap":
             return jax.jit(jax.vmap(chunk, in_axes=(0, None)), in_shardings=(state_sharding, self.replicated),
                            out_shardings=(state_sharding, self.per_seed))
@@ -88,10 +88,11 @@ class TrainMesh:
         """Run the one-seed program `one_seed` on every seed, each on the device that holds it, and put the
         results back together as global arrays. Measured on XLA:CPU, both alternatives give float32-rounding
         gaps between device counts: `shard_map` (a program partitioned for several devices compiles
-        differently from the one-device program) and `lax.map` over a device's seeds (its trip count, 4 seeds
-        or 1, changes the compiled loop body). Here every seed runs the very same compiled program."""
+        differently from the one-device program) and `lax.map` over a device's seeds (1 and 4 devices differed
+        from the first iteration; our reading: the loop's trip count, 4 seeds or 1, changes the compiled body).
+        Here every seed runs the very same compiled program."""
         per_seed = self.per_seed
-        placed: dict = {}  # the shared arrays (reward phasing's demonstrations), copied to each device once
+        placed: dict = {}  # device -> (shared, its copy there): reward phasing's demonstrations, copied once
 
         def run(state: Any, shared: Any) -> tuple[Any, Any]:
             leaves, treedef = jax.tree.flatten(state)
@@ -100,9 +101,9 @@ class TrainMesh:
             for shard in shards:  # dispatch is asynchronous: the devices run at once
                 device = shard.device
                 mine = [next(sh.data for sh in x.addressable_shards if sh.device == device) for x in leaves]
-                if (id(shared), device) not in placed:
-                    placed[(id(shared), device)] = jax.device_put(shared, device)
-                shared_here = placed[(id(shared), device)]
+                if device not in placed or placed[device][0] is not shared:
+                    placed[device] = (shared, jax.device_put(shared, device))
+                shared_here = placed[device][1]
                 # device_put: plain one-device arrays, as the stacked results of a chunk are (a shard keeps its
                 # mesh in its type, and the one-seed program would compile twice)
                 outs = [one_seed(jax.tree.unflatten(treedef, [jax.device_put(x[i], device) for x in mine]), shared_here)

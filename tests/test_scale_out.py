@@ -47,12 +47,13 @@ def _child_env(extra: dict | None = None) -> dict:
     return env
 
 
-def _cmd(cfg_file: Path, out: Path, *args: str) -> list[str]:
-    return [sys.executable, "-m", "jaxphase.cli", "train", str(cfg_file), "--out", str(out), "--quiet", *args]
+def _cmd(cfg_file: Path, out: Path, *args: str, quiet: bool = True) -> list[str]:
+    return [sys.executable, "-m", "jaxphase.cli", "train", str(cfg_file), "--out", str(out), *(["--quiet"] * quiet), *args]
 
 
-def _train(cfg_file: Path, out: Path, *args: str, env: dict | None = None) -> subprocess.CompletedProcess:
-    done = subprocess.run(_cmd(cfg_file, out, *args), capture_output=True, text=True, timeout=600, env=_child_env(env))
+def _train(cfg_file: Path, out: Path, *args: str, env: dict | None = None, quiet: bool = True) -> subprocess.CompletedProcess:
+    done = subprocess.run(_cmd(cfg_file, out, *args, quiet=quiet), capture_output=True, text=True, timeout=600,
+                          env=_child_env(env))
     assert done.returncode == 0, done.stderr[-3000:]
     return done
 
@@ -113,7 +114,8 @@ def test_seeds_one_at_a_time_are_bit_identical_on_1_and_4_devices(runs, tmp_path
     # holds it, so the count a device holds never reaches XLA's compilation
     one, four = tmp_path / "map_one", tmp_path / "map_four"
     _train(runs["file"], one, "--devices", "1", "--set", "run.seed_batching=map")
-    _train(runs["file"], four, "--devices", "4", "--set", "run.seed_batching=map")
+    done = _train(runs["file"], four, "--devices", "4", "--set", "run.seed_batching=map", quiet=False)
+    assert "4 cpu device(s): seeds split 4 way(s)" in done.stderr  # really 4 devices, not 1 again
     assert _rows(one) == _rows(four)
     (sa, pa), (sb, pb) = _params(one), _params(four)
     assert sa == sb
