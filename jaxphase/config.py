@@ -371,6 +371,10 @@ class PretrainConfig:
     dagger_rounds: int = 0
     dagger_episodes: int = 256
     dagger_steps: int = 1000
+    # Which DAgger parameters RL starts from: the last round's (DAgger as written) or those whose clone played best
+    # among the measured ones (after BC, after each round), by the per-step success of its mean action in the
+    # episodes it played (the pilots of 2026-12-17: the last round is not always the best, seed 1 0.36 -> 0.11).
+    dagger_keep: str = "last"
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         bc_steps=(lambda v: v >= 0, "an integer >= 0 (0: no behaviour cloning)"),
@@ -382,6 +386,7 @@ class PretrainConfig:
         dagger_rounds=(lambda v: 0 <= v <= 100, "an integer in [0, 100] (0: off)"),
         dagger_episodes=(_positive, "an integer >= 1"),
         dagger_steps=(_positive, "an integer >= 1"),
+        dagger_keep=(lambda v: v in ("last", "best"), "one of last, best"),
     )
 
     @property

@@ -12,7 +12,8 @@ fresh `TrainState`: the observation statistics start from the demonstrations' ob
 
 each term while its own step count lasts (both train a shared trunk together). With `dagger_rounds`, DAgger
 follows: the clone plays, the rule labels the states it visits, and BC continues on the grown data (the
-value term on the demonstrations' rows only). The log-std is then set to
+value term on the demonstrations' rows only); `dagger_keep: best` keeps the parameters whose clone played best
+of those measured (after BC and after each round) instead of the last round's. The log-std is then set to
 `pretrain.log_std` and the optimiser state is fresh, so RL starts from the cloned policy with no BC momentum.
 Episodes are split into a training part and a held-out part (`pretrain.holdout`); the action error of the
 policy's mean on the held-out states is measured before and after.
@@ -92,6 +93,12 @@ def with_log_std(params: Any, log_std: float) -> Any:
     return {**params, "params": inner}
 
 
+def keep_better(best: tuple, candidate: tuple) -> tuple:
+    """(success, index, params) of the two with the higher success; the earlier one on a tie."""
+    take = candidate[0] > best[0]
+    return jax.tree.map(lambda c, b: jnp.where(take, c, b), candidate, best)
+
+
 def make_pretrain(trainer: Any, demos: Any, cfg: PretrainConfig, key: jax.Array):
     """`pretrain(state, key) -> (state, metrics)` for one seed of `trainer` (jittable, vmappable), and the
     size of the held-out set."""
@@ -167,22 +174,33 @@ def make_pretrain(trainer: Any, demos: Any, cfg: PretrainConfig, key: jax.Array)
         metrics = {"bc_loss_first": bc_curve[0], "bc_loss_last": bc_curve[-1],
                    "value_loss_first": v_curve[0], "value_loss_last": v_curve[-1]}
         if cfg.dagger_rounds:
-            def round_(carry, k_round):
-                params, opt_state, data, n = carry
+            def round_(carry, inp):
+                params, opt_state, data, n, best = carry
+                index, k_round = inp
                 k_play, k_sgd = jax.random.split(k_round)
                 obs, label, success = play((params, stats), k_play)
+                success = success.astype(jnp.float32)
+                best = keep_better(best, (success, index, params))
                 data = {**data, "obs": jax.lax.dynamic_update_slice_in_dim(data["obs"], obs, n, 0),
                         "action": jax.lax.dynamic_update_slice_in_dim(data["action"], label, n, 0)}
                 n = n + per_round
                 value_until = jnp.where(cfg.value_steps > 0, cfg.dagger_steps, 0)
                 (params, opt_state), _ = sgd(params, opt_state, stats, data, n, k_sgd, cfg.dagger_steps,
                                              cfg.dagger_steps, value_until)
-                return (params, opt_state, data, n), success
+                return (params, opt_state, data, n, best), success
 
-            (params, opt_state, _, _), successes = jax.lax.scan(
-                round_, (params, opt_state, buffer, jnp.asarray(n0)), jax.random.split(k_rounds, cfg.dagger_rounds))
+            # best: (success, index of the measured parameters: 0 after BC, r after round r, params)
+            start = (jnp.asarray(-jnp.inf, jnp.float32), jnp.asarray(-1), params)
+            (params, opt_state, _, _, best), successes = jax.lax.scan(
+                round_, (params, opt_state, buffer, jnp.asarray(n0), start),
+                (jnp.arange(cfg.dagger_rounds), jax.random.split(k_rounds, cfg.dagger_rounds)))
             _, _, last = play((params, stats), jax.random.fold_in(k_rounds, 1))
             metrics["dagger_step_success"] = jnp.concatenate([successes, last[None]])  # before each round, and after
+            if cfg.dagger_keep == "best":
+                _, kept, params = keep_better(best, (last.astype(jnp.float32), jnp.asarray(cfg.dagger_rounds), params))
+            else:
+                kept = jnp.asarray(cfg.dagger_rounds)
+            metrics["dagger_kept"] = kept
         if cfg.bc_steps > 0:
             params = with_log_std(params, cfg.log_std)
         metrics.update({"heldout_action_mse_before": before, "heldout_value_mse_before": before_v,
@@ -204,15 +222,17 @@ def pretrain_seeds(trainer: Any, state: TrainState, demos: Any, cfg: PretrainCon
     state, metrics = jax.jit(lambda s, k: jax.lax.map(lambda a: fn(*a), (s, k)))(state, keys)
     metrics = jax.device_get(metrics)
     curve = metrics.pop("dagger_step_success", None)
+    kept = metrics.pop("dagger_kept", None)
     summary = {k: float(np.mean(v)) for k, v in metrics.items()}
     if curve is not None:  # (seeds, rounds + 1): the clone's per-step success before each round and at the end
         summary["dagger_step_success"] = [float(x) for x in np.mean(curve, 0)]
         summary["dagger_step_success_per_seed"] = np.asarray(curve).round(4).tolist()
+        summary["dagger_kept_per_seed"] = [int(x) for x in np.asarray(kept)]  # 0: after BC, r: after round r
     summary.update({f"{k}_per_seed": [float(x) for x in v] for k, v in metrics.items() if k.startswith("heldout")})
     summary.update({"heldout_transitions": held, "demo_transitions": demos.size, "demo_episodes": demos.episodes,
                     "bc_steps": cfg.bc_steps, "value_steps": cfg.value_steps, "log_std": cfg.log_std,
                     "dagger_rounds": cfg.dagger_rounds, "dagger_episodes": cfg.dagger_episodes,
-                    "dagger_steps": cfg.dagger_steps})
+                    "dagger_steps": cfg.dagger_steps, "dagger_keep": cfg.dagger_keep})
     if not math.isfinite(summary["bc_loss_last"]):
         raise ConfigError("pretrain diverged (non-finite behaviour-cloning loss); lower pretrain.learning_rate")
     return state, summary

@@ -106,17 +106,29 @@ def test_behaviour_cloning_lowers_the_action_error_on_held_out_demonstration_sta
 
 
 def test_dagger_rounds_label_the_clones_states_and_raise_its_success():
-    """4 DAgger rounds after a short BC: the clone's per-step success (mean action) goes up from where BC left
-    it, on a task where BC alone plays at the zero-action floor (docs/results.md, the warm start pilot)."""
+    """3 DAgger rounds after a short BC: the clone's per-step success (mean action) goes up from where BC left
+    it, on a task where BC alone plays at the zero-action floor (docs/results.md, the warm start pilot); with
+    dagger_keep best, the parameters kept are those of the best measured clone."""
     cfg = _cfg(network={"hidden": [64, 64]}, reward={"demo_episodes": 64},
                pretrain={"bc_steps": 600, "batch_size": 512, "learning_rate": 3e-3, "dagger_rounds": 3,
-                         "dagger_episodes": 64, "dagger_steps": 600}, run={"seeds": 1})
+                         "dagger_episodes": 64, "dagger_steps": 600, "dagger_keep": "best"}, run={"seeds": 1})
     trainer = make_train(cfg)
     state = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(0), 1))
     _, m = pretrain_seeds(trainer, state, trainer.demonstrations, cfg.pretrain, 0)
     curve = m["dagger_step_success"]
     assert len(curve) == 4
     assert curve[-1] > curve[0] + 0.05, curve
+    assert m["dagger_kept_per_seed"] == [int(np.argmax(curve))] and m["dagger_keep"] == "best"
+
+
+def test_keep_better_takes_the_higher_success_and_the_earlier_on_a_tie():
+    from jaxphase.pretrain import keep_better
+
+    best = (jnp.asarray(0.3), jnp.asarray(1), {"w": jnp.ones(2)})
+    higher = keep_better(best, (jnp.asarray(0.4), jnp.asarray(2), {"w": jnp.zeros(2)}))
+    assert int(higher[1]) == 2 and float(higher[0]) == np.float32(0.4) and not np.asarray(higher[2]["w"]).any()
+    tie = keep_better(best, (jnp.asarray(0.3), jnp.asarray(3), {"w": jnp.zeros(2)}))
+    assert int(tie[1]) == 1 and np.asarray(tie[2]["w"]).all()
 
 
 def test_pretrain_command_writes_a_warm_start_that_train_starts_from(tmp_path, capsys):
@@ -236,7 +248,7 @@ def test_new_reward_and_pretrain_keys_are_checked():
     for section, key, value in [("reward", "w_init", 1.5), ("reward", "disc_label_smoothing", 0.5),
                                 ("reward", "disc_grad_penalty", -1.0), ("reward", "disc_replay", -1),
                                 ("pretrain", "bc_steps", -1), ("pretrain", "holdout", 1.0),
-                                ("pretrain", "log_std", 3.0)]:
+                                ("pretrain", "log_std", 3.0), ("pretrain", "dagger_keep", "first")]:
         with pytest.raises(ConfigError, match=f"{section}.{key}="):
             _cfg(**{section: {key: value}})
     with pytest.raises(ConfigError, match="needs behaviour cloning first"):

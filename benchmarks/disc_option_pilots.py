@@ -1,0 +1,146 @@
+"""Discriminator-option pilots of docs/results.md (issue 21): which option keeps the AIRL discriminator informative.
+
+    python benchmarks/disc_option_pilots.py [--steps 204800] [--seeds 2] [--only NAME,NAME]
+
+Each variant is a list of `--set` overrides of the base preset (default
+configs/fetch_pick_and_place/reward_cpu.yaml: the appendix-faithful RP V1 from scratch, whose discriminator
+separates policy from demonstrations at 0.999 by mid-run). Every variant trains through the same driver as
+`jaxphase train` (runs/pilots/disc/<name>, with logs and checkpoints; a finished variant is not retrained), on
+the same seeds and budget, and is measured from its metrics.csv, per seed:
+  the discriminator's accuracy on policy and demonstration transitions (mean of its last 10% of updates),
+  the mean dense reward per step over the first and the last 10% of iterations (how much signal is left),
+  the policy's entropy over the first and the last 10%, and the per-step success over the last 10%.
+
+Prints a Markdown table (the rows of docs/results.md's table) and writes it with the numbers as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+VARIANTS: dict[str, list[str]] = {
+    "appendix (none)": [],
+    "grad penalty 10": ["reward.disc_grad_penalty=10"],
+    "label smoothing 0.2": ["reward.disc_label_smoothing=0.2"],
+    "replay 8 rollouts": ["reward.disc_replay=8"],
+    "weaker: lr 3e-5": ["reward.disc_learning_rate=0.00003"],
+    "authors': 4 steps, lr 7e-5": ["reward.disc_epochs=4", "reward.disc_learning_rate=0.00007"],
+}
+
+
+def window_mean(metrics: dict, key: str, fraction: float, head: bool) -> list[float]:
+    """Per seed: the mean of `key` over the first (head) or last `fraction` of the iterations where it is
+    defined (the discriminator's metrics are NaN on iterations without an update)."""
+    out = []
+    for s in np.unique(metrics["seed"]):
+        rows = (metrics["seed"] == s) & ~np.isnan(metrics[key])
+        if not rows.any():
+            out.append(math.nan)
+            continue
+        v = metrics[key][rows][np.argsort(metrics["iteration"][rows], kind="stable")]
+        n = max(1, int(round(fraction * len(v))))
+        out.append(float((v[:n] if head else v[-n:]).mean()))
+    return out
+
+
+def measure(run: Path) -> dict:
+    from jaxphase.logs import read_metrics
+
+    m = read_metrics(run / "metrics.csv")
+    return {
+        "disc_acc_policy_per_seed": window_mean(m, "disc_acc_policy", 0.1, head=False),
+        "disc_acc_demo_per_seed": window_mean(m, "disc_acc_demo", 0.1, head=False),
+        "dense_reward_first_per_seed": window_mean(m, "dense_reward", 0.1, head=True),
+        "dense_reward_last_per_seed": window_mean(m, "dense_reward", 0.1, head=False),
+        "entropy_first_per_seed": window_mean(m, "entropy", 0.1, head=True),
+        "entropy_last_per_seed": window_mean(m, "entropy", 0.1, head=False),
+        "step_success_last_per_seed": window_mean(m, "step_success", 0.1, head=False),
+    }
+
+
+def train_wall_s(run: Path) -> float:
+    """The run's training wall time, from its log (the driver's last logged wall_s)."""
+    from jaxphase.logs import read_metrics
+
+    return round(float(np.nanmax(read_metrics(run / "metrics.csv")["wall_s"])), 1)
+
+
+def fmt(values, spec: str = ".3f") -> str:
+    return ", ".join("nan" if math.isnan(v) else format(v, spec) for v in values)
+
+
+def table(results: dict, steps: int, seeds: int, base: str) -> str:
+    lines = [f"disc option pilots: {base}, {steps:,} steps x {seeds} seeds (per seed)", "",
+             "| variant | disc. accuracy policy / demo, last 10% | dense reward per step, first -> last 10% | "
+             "entropy first -> last | per-step success, last 10% (mean) | training time |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for name, r in results.items():
+        acc = "; ".join(f"{p:.3f} / {d:.3f}" for p, d in zip(r["disc_acc_policy_per_seed"], r["disc_acc_demo_per_seed"]))
+        dense = "; ".join(f"{a:.3f} -> {b:.3f}" for a, b in
+                          zip(r["dense_reward_first_per_seed"], r["dense_reward_last_per_seed"]))
+        ent = "; ".join(f"{a:.1f} -> {b:.1f}" for a, b in zip(r["entropy_first_per_seed"], r["entropy_last_per_seed"]))
+        succ = r["step_success_last_per_seed"]
+        lines.append(f"| {name} | {acc} | {dense} | {ent} | {fmt(succ)} ({np.mean(succ):.3f}) | {r['wall_s']:.0f} s |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", default="configs/fetch_pick_and_place/reward_cpu.yaml")
+    ap.add_argument("--steps", type=int, default=204_800, help="env steps per seed")
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--only", default="", help="comma-separated variant names")
+    ap.add_argument("--set", action="append", default=[], help="an override added to every variant")
+    ap.add_argument("--out", default="runs/pilots/disc")
+    args = ap.parse_args(argv)
+
+    from jaxphase.config import ConfigError, load_config
+    from jaxphase.driver import run_training
+
+    variants = VARIANTS
+    if args.only:
+        names = [n.strip() for n in args.only.split(",")]
+        unknown = [n for n in names if n not in variants]
+        if unknown:
+            print(f"--only: unknown variant {unknown[0]!r}; allowed: {', '.join(variants)}", file=sys.stderr)
+            return 2
+        variants = {n: variants[n] for n in names}
+    common = [f"ppo.total_steps={args.steps}", f"run.seeds={args.seeds}", *args.set]
+    try:
+        configs = {n: load_config(ROOT / args.base, v + common) for n, v in variants.items()}
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if any(c.method != "reward" for c in configs.values()):
+        print(f"--base: {args.base} is not a reward-phasing preset (method must be reward)", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    results = {}
+    for name, cfg in configs.items():
+        run = out / "".join(ch if ch.isalnum() or ch in "-." else "_" for ch in name)
+        done = (run / "summary.json").is_file()
+        if not done:
+            print(f"[{name}] training {cfg.ppo.total_steps:,} steps x {cfg.run.seeds} seeds -> {run}", file=sys.stderr)
+            run_training(cfg, run, resume=(run / "checkpoints").is_dir(), show_progress=True)
+        results[name] = {"overrides": variants[name], **measure(run), "wall_s": train_wall_s(run),
+                         "retrained": not done}
+    text = table(results, args.steps, args.seeds, args.base)
+    print(text)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "pilots.json").write_text(json.dumps({"base": args.base, "steps": args.steps, "seeds": args.seeds,
+                                                 "results": results}, indent=1))
+    (out / "pilots.md").write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
