@@ -26,6 +26,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from temporal_pilots import select_variants  # noqa: E402
 
 VARIANTS: dict[str, list[str]] = {
     "appendix (none)": [],
@@ -37,23 +40,9 @@ VARIANTS: dict[str, list[str]] = {
 }
 
 
-def window_mean(metrics: dict, key: str, fraction: float, head: bool) -> list[float]:
-    """Per seed: the mean of `key` over the first (head) or last `fraction` of the iterations where it is
-    defined (the discriminator's metrics are NaN on iterations without an update)."""
-    out = []
-    for s in np.unique(metrics["seed"]):
-        rows = (metrics["seed"] == s) & ~np.isnan(metrics[key])
-        if not rows.any():
-            out.append(math.nan)
-            continue
-        v = metrics[key][rows][np.argsort(metrics["iteration"][rows], kind="stable")]
-        n = max(1, int(round(fraction * len(v))))
-        out.append(float((v[:n] if head else v[-n:]).mean()))
-    return out
-
-
 def measure(run: Path) -> dict:
     from jaxphase.logs import read_metrics
+    from jaxphase.reproduce.pyflags_temporal import window_mean
 
     m = read_metrics(run / "metrics.csv")
     return {
@@ -106,14 +95,11 @@ def main(argv: list[str] | None = None) -> int:
     from jaxphase.config import ConfigError, load_config
     from jaxphase.driver import run_training
 
-    variants = VARIANTS
-    if args.only:
-        names = [n.strip() for n in args.only.split(",")]
-        unknown = [n for n in names if n not in variants]
-        if unknown:
-            print(f"--only: unknown variant {unknown[0]!r}; allowed: {', '.join(variants)}", file=sys.stderr)
-            return 2
-        variants = {n: variants[n] for n in names}
+    try:
+        variants = select_variants(VARIANTS, args.only)
+    except ValueError as err:
+        print(err, file=sys.stderr)
+        return 2
     common = [f"ppo.total_steps={args.steps}", f"run.seeds={args.seeds}", *args.set]
     try:
         configs = {n: load_config(ROOT / args.base, v + common) for n, v in variants.items()}

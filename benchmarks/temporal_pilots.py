@@ -80,6 +80,17 @@ GROUPS: dict[str, dict[str, list[str]]] = {
 }
 
 
+def select_variants(variants: dict[str, list[str]], only: str) -> dict[str, list[str]]:
+    """The variants named in `only` (comma-separated; empty: all); ValueError naming an unknown one."""
+    if not only:
+        return variants
+    names = [n.strip() for n in only.split(",")]
+    unknown = [n for n in names if n not in variants]
+    if unknown:
+        raise ValueError(f"--only: unknown variant {unknown[0]!r}; allowed: {', '.join(variants)}")
+    return {n: variants[n] for n in names}
+
+
 def parse_variant(overrides: list[str], base: Path) -> tuple[Path, list[str]]:
     """A leading '@PATH' names another base preset for this variant."""
     if overrides and overrides[0].startswith("@"):
@@ -125,14 +136,11 @@ def main(argv: list[str] | None = None) -> int:
     from jaxphase.driver import run_training
     from jaxphase.evaluate import demonstrator_score
 
-    variants = GROUPS[args.group]
-    if args.only:
-        names = [n.strip() for n in args.only.split(",")]
-        unknown = [n for n in names if n not in variants]
-        if unknown:
-            print(f"--only: unknown variant {unknown[0]!r}; allowed: {', '.join(variants)}", file=sys.stderr)
-            return 2
-        variants = {n: variants[n] for n in names}
+    try:
+        variants = select_variants(GROUPS[args.group], args.only)
+    except ValueError as err:
+        print(err, file=sys.stderr)
+        return 2
     out = Path(args.out) / args.group
     common = [f"ppo.total_steps={args.steps}", f"run.seeds={args.seeds}", *args.set]
     try:

@@ -132,7 +132,7 @@ def test_policy_alone_refuses_an_unknown_action_mode_and_the_noise_table_a_non_r
     assert "not a run directory" in capsys.readouterr().err
 
 
-def test_disc_option_pilots_window_means_by_hand_and_bad_input_exits_2(tmp_path, capsys):
+def test_window_means_by_hand_and_the_disc_option_pilots_bad_input_exits_2(tmp_path, capsys):
     import importlib.util
     from pathlib import Path
 
@@ -146,8 +146,10 @@ def test_disc_option_pilots_window_means_by_hand_and_bad_input_exits_2(tmp_path,
     v = np.where(it % 2 == 1, np.nan, it + 100.0 * seed)
     metrics = {"iteration": it, "seed": seed, "disc_acc_policy": v}
     # 5 defined values per seed (0, 2, 4, 6, 8); 20% of them is 1 value, 40% is 2
-    assert module.window_mean(metrics, "disc_acc_policy", 0.2, head=True) == [0.0, 100.0]
-    assert module.window_mean(metrics, "disc_acc_policy", 0.4, head=False) == [7.0, 107.0]
+    from jaxphase.reproduce.pyflags_temporal import window_mean
+
+    assert window_mean(metrics, "disc_acc_policy", 0.2, head=True) == [0.0, 100.0]
+    assert window_mean(metrics, "disc_acc_policy", 0.4, head=False) == [7.0, 107.0]
     assert module.main(["--only", "no such option", "--out", str(tmp_path)]) == 2
     assert "unknown variant 'no such option'" in capsys.readouterr().err
     assert module.main(["--base", "configs/pyflags/temporal_cpu.yaml", "--out", str(tmp_path)]) == 2

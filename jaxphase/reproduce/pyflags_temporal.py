@@ -149,9 +149,10 @@ def standard_error(scores: np.ndarray) -> float:
     return float(np.sqrt(np.sum(scores.var(axis=1, ddof=1) / n)) / scores.shape[0]) if n > 1 else math.nan
 
 
-def tail_mean(metrics: dict, key: str, fraction: float = 0.1) -> list[float]:
-    """Per seed: the mean of `key` over the last `fraction` of the iterations where it is defined (not NaN;
-    demo_log_rho, say, is NaN once beta = 1 leaves no demonstrator step)."""
+def window_mean(metrics: dict, key: str, fraction: float = 0.1, head: bool = False) -> list[float]:
+    """Per seed: the mean of `key` over the first (`head`) or last `fraction` of the iterations where it is
+    defined (not NaN; demo_log_rho, say, is NaN once beta = 1 leaves no demonstrator step, the discriminator's
+    metrics on iterations without an update)."""
     out = []
     for s in np.unique(metrics["seed"]):
         rows = (metrics["seed"] == s) & ~np.isnan(metrics[key])
@@ -159,8 +160,14 @@ def tail_mean(metrics: dict, key: str, fraction: float = 0.1) -> list[float]:
             out.append(math.nan)
             continue
         v = metrics[key][rows][np.argsort(metrics["iteration"][rows], kind="stable")]
-        out.append(float(v[-max(1, int(round(fraction * len(v)))):].mean()))
+        n = max(1, int(round(fraction * len(v))))
+        out.append(float((v[:n] if head else v[-n:]).mean()))
     return out
+
+
+def tail_mean(metrics: dict, key: str, fraction: float = 0.1) -> list[float]:
+    """Per seed: the mean of `key` over the last `fraction` of the iterations where it is defined."""
+    return window_mean(metrics, key, fraction)
 
 
 def episode_curves(metrics: dict) -> list[dict]:
