@@ -35,7 +35,6 @@ VARIANTS: dict[str, list[str]] = {
     "grad penalty 10": ["reward.disc_grad_penalty=10"],
     "label smoothing 0.2": ["reward.disc_label_smoothing=0.2"],
     "replay 8 rollouts": ["reward.disc_replay=8"],
-    "weaker: lr 3e-5": ["reward.disc_learning_rate=0.00003"],
     "authors': 4 steps, lr 7e-5": ["reward.disc_epochs=4", "reward.disc_learning_rate=0.00007"],
 }
 
