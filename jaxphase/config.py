@@ -373,7 +373,7 @@ class PretrainConfig:
     dagger_steps: int = 1000
     # Which DAgger parameters RL starts from: the last round's (DAgger as written) or those whose clone played best
     # among the measured ones (after BC, after each round), by the per-step success of its mean action in the
-    # episodes it played (the pilots of 2026-12-17: the last round is not always the best, seed 1 0.36 -> 0.11).
+    # episodes it played (the P&P reproduction of 2026-12-17: the last round is not always the best, seed 1 0.36 -> 0.11).
     dagger_keep: str = "last"
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
