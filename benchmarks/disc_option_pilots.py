@@ -33,6 +33,7 @@ from temporal_pilots import select_variants  # noqa: E402
 VARIANTS: dict[str, list[str]] = {
     "appendix (none)": [],
     "grad penalty 10": ["reward.disc_grad_penalty=10"],
+    "grad penalty 0.1": ["reward.disc_grad_penalty=0.1"],  # 10 silences it (2026-12-21 pilot); a weaker weight
     "label smoothing 0.2": ["reward.disc_label_smoothing=0.2"],
     "replay 8 rollouts": ["reward.disc_replay=8"],
     "authors': 4 steps, lr 7e-5": ["reward.disc_epochs=4", "reward.disc_learning_rate=0.00007"],
