@@ -131,9 +131,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="pyflags-temporal: episodes per seed for the final policy (default 256; the demonstrator "
                           "gets 4x); fetch-reward: the rule player's episodes (default 512)")
     rep.add_argument("--rows", default=None, metavar="A,B",
-                     help="fetch-reward only: the rows to train, comma-separated (default all: RP V1, RP V2, "
-                          "'PPO (warm start)', 'RP V1 appendix', PPO, \"authors' chain\"; the warm start and BC "
-                          "alone always)")
+                     help="the rows to train, comma-separated (default all). fetch-reward: RP V1, RP V2, "
+                          "'PPO (warm start)', 'RP V1 appendix', PPO, \"authors' chain\", HER+demos, SAIL, RND; the "
+                          "warm start and BC alone always. pyflags-temporal: the scale's methods (TP V1, TP V2, "
+                          "TP V3, 'TP V1 appendix', 'TP V1 authors', 'TP no IS', 'TP fixed step', PPO, HER+demos, "
+                          "SAIL, RND at cpu scale); the demonstrator always")
     rep.add_argument("--quiet", action="store_true", help="no progress output")
 
     demos = sub.add_parser("demos", help="collect reward phasing's demonstrations (the rule player) into an .npz")
@@ -422,21 +424,19 @@ def _reproduce(args: argparse.Namespace) -> int:
     from jaxphase.driver import TrainingDiverged
     from jaxphase.reproduce.pyflags_temporal import format_summary, reproduce_pyflags_temporal
 
+    rows = tuple(r.strip() for r in args.rows.split(",") if r.strip()) if args.rows else None
     try:
         if args.experiment == "fetch-reward":
             from jaxphase.reproduce.fetch_reward import format_summary, reproduce_fetch_reward
 
             if args.scale == "demo":
                 raise ConfigError("--scale demo is for pyflags-temporal; fetch-reward allows cpu, paper, smoke")
-            rows = tuple(r.strip() for r in args.rows.split(",") if r.strip()) if args.rows else None
             rep = reproduce_fetch_reward(args.env, args.scale, args.seeds or 2, args.out, args.results, args.resume,
                                          args.eval_episodes, show_progress=not args.quiet, rows=rows)
         else:
-            if args.rows:
-                raise ConfigError("--rows is for fetch-reward")
             default_seeds = 2 if args.scale == "demo" else 4
             rep = reproduce_pyflags_temporal(args.scale, args.seeds or default_seeds, args.out, args.results, args.resume,
-                                             args.eval_episodes, show_progress=not args.quiet)
+                                             args.eval_episodes, show_progress=not args.quiet, rows=rows)
     except ConfigError as err:
         return _fail(str(err))
     except TrainingDiverged as err:

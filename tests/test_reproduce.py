@@ -96,15 +96,22 @@ def test_paper_presets_carry_table_a1_and_the_spec():
         assert dataclasses.replace(env, action_space="appendix") == tp_env, name
 
 
+# One row per kind of trainer (temporal phasing and its fixed-step schedule, an off-policy baseline, PPO + RND):
+# the pipeline is the same for every row, and the rows' presets are checked apart without training (below).
+SMOKE_ROWS = ("TP V1", "TP fixed step", "HER+demos", "RND")
+
+
 def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
-    rep = reproduce_pyflags_temporal("smoke", seeds=2, out=tmp_path / "runs", results=tmp_path, show_progress=False)
+    rep = reproduce_pyflags_temporal("smoke", seeds=2, out=tmp_path / "runs", results=tmp_path, show_progress=False,
+                                     rows=SMOKE_ROWS)
     summary = json.loads(rep.json.read_text())
-    assert set(summary["methods"]) == set(METHODS)
+    assert set(summary["methods"]) == set(SMOKE_ROWS)
+    assert summary["command"].endswith("--rows " + ",".join(SMOKE_ROWS))
     for name, r in summary["methods"].items():
         assert np.isfinite(r["final_score"]) and np.isfinite(r["policy_score"]) and r["policy_score_se"] >= 0
         assert name in ("PPO",) + BASELINES or np.isfinite(r["rule_distance"]), name  # logged by every TP method
         assert 0.0 <= r["final_beta"] <= 1.0 and len(r["final_beta_per_seed"]) == 2
-    for name in ("PPO",) + BASELINES:  # no demonstrator in control: the policy acts on every step
+    for name in ("HER+demos", "RND"):  # no demonstrator in control: the policy acts on every step
         assert summary["methods"][name]["final_beta"] == 1.0, name
     assert summary["methods"]["TP V1"]["final_beta"] > 0.0  # smoke games all end 0-0: every window passes
     assert summary["methods"]["TP fixed step"]["final_beta"] > 0.0
@@ -112,6 +119,22 @@ def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
     image = np.asarray(imageio.imread(rep.figure))
     assert image.ndim == 3 and image[..., :3].std() > 10  # a drawn figure, not a blank canvas
     assert (tmp_path / "runs" / "temporal" / "metrics.csv").is_file()  # each method keeps its run directory
+
+
+def test_every_method_builds_its_config_at_every_scale_and_unknown_rows_exit_2(tmp_path, capsys):
+    from jaxphase.cli import main
+    from jaxphase.reproduce.pyflags_temporal import SCALE_METHODS, method_config
+
+    for scale, names in SCALE_METHODS.items():
+        for m in names:
+            cfg = method_config(m, scale, seeds=3)
+            assert cfg.run.seeds == 3 and cfg.env.name == "pyflags", (scale, m)
+    assert set(SCALE_METHODS["smoke"]) == set(METHODS)
+    code = main(["reproduce", "pyflags-temporal", "--scale", "smoke", "--out", str(tmp_path), "--rows", "TP V9"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--rows 'TP V9': allowed at --scale smoke: TP V1, TP V2" in err and "Traceback" not in err
+    assert main(["reproduce", "pyflags-temporal", "--scale", "demo", "--out", str(tmp_path), "--rows", "RND"]) == 2
+    assert "allowed at --scale demo: TP V1, PPO" in capsys.readouterr().err
 
 
 def test_policy_alone_refuses_an_unknown_action_mode_and_the_noise_table_a_non_run(tmp_path, capsys):

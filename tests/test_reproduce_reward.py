@@ -79,12 +79,30 @@ def test_demos_command_writes_a_file_that_training_checks(tmp_path, capsys):
     assert "reward.variant='linear' is out of range" in capsys.readouterr().err
 
 
-def test_reproduce_fetch_reward_smoke_writes_every_row_figure_and_json(tmp_path):
+# One row per kind of stage: from the warm start (--init-from), from scratch, the chain of stages, an off-policy
+# baseline; BC alone always. Every row's configs are built apart, without training (below).
+SMOKE_ROWS = ("RP V1", "PPO", "authors' chain", "SAIL")
+
+
+@pytest.mark.parametrize("task", ["pick-and-place", "slide"])
+def test_every_row_builds_its_stage_configs_at_every_scale(task):
+    from jaxphase.reproduce.fetch_reward import SCALES, stage_config, warm_start_config
+
+    assert set(METHODS) == {"RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO", "authors' chain",
+                            "BC alone", "HER+demos", "SAIL", "RND"}
+    for scale in SCALES:
+        assert warm_start_config(task, scale, 3).pretrain.bc_steps > 0
+        for m, stages in methods(task).items():
+            for st in stages:
+                cfg = stage_config(task, st, scale, 3)
+                assert cfg.run.seeds == 3 and cfg.env.name == f"fetch-{task}", (scale, m, st.run)
+
+
+def test_reproduce_fetch_reward_smoke_writes_its_rows_figure_and_json(tmp_path):
     rep = reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs", results=tmp_path,
-                                 show_progress=False)
+                                 show_progress=False, rows=SMOKE_ROWS)
     s = json.loads(rep.json.read_text())
-    assert set(s["methods"]) == set(METHODS) == {"RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO",
-                                                 "authors' chain", "BC alone", "HER+demos", "SAIL", "RND"}
+    assert set(s["methods"]) == set(SMOKE_ROWS) | {"BC alone"}
     rows = methods("pick-and-place")
     for m, r in s["methods"].items():
         assert 0.0 <= r["final_success"] <= 1.0 and len(r["final_success_per_seed"]) == 2
@@ -101,7 +119,8 @@ def test_reproduce_fetch_reward_smoke_writes_every_row_figure_and_json(tmp_path)
                 assert np.isfinite(metrics["dense_reward"]).all() and np.nanmax(metrics["disc_acc_demo"]) <= 1.0
                 assert (tmp_path / "runs" / st.run / "demonstrations.npz").is_file()
     # The warm rows start from the one warm start; the chain's stages from each other, at the authors' w.
-    for st in rows["RP V1"] + rows["RP V2"] + rows["PPO (warm start)"]:
+    assert [st.init_from for st in rows["RP V1"] + rows["RP V2"] + rows["PPO (warm start)"]] == ["warm-start"] * 3
+    for st in rows["RP V1"]:
         note = json.loads((tmp_path / "runs" / st.run / "init_from.json").read_text())
         assert note["init_from"].endswith("warm-start") and note["checkpoint"] == 0
     chain = rows["authors' chain"]
@@ -110,8 +129,9 @@ def test_reproduce_fetch_reward_smoke_writes_every_row_figure_and_json(tmp_path)
     assert 0.25 < s["demonstrator_success"] < 0.5  # the rule player: about 0.36 per step (spec)
     assert 0.0 <= s["idle_success"] < 0.1  # zero actions: only goals that start at the cube
     assert 0.0 <= s["random_success"] < 0.1  # flailing: goals that start at the cube, and lucky pushes
-    assert set(s["rp_v1_beats_by_more_than_the_seed_spread"]) == {"RP V2", "PPO (warm start)", "BC alone", "PPO"}
+    assert set(s["rp_v1_beats_by_more_than_the_seed_spread"]) == {"BC alone", "PPO"}  # the others did not train
     assert s["command"].startswith("jaxphase reproduce fetch-reward --env pick-and-place")
+    assert s["command"].endswith("--rows " + ",".join(SMOKE_ROWS))
     img = imageio.imread(rep.figure)
     assert img.ndim == 3 and img.shape[0] > 400
     with pytest.raises(Exception, match="already holds runs"):
@@ -120,6 +140,9 @@ def test_reproduce_fetch_reward_smoke_writes_every_row_figure_and_json(tmp_path)
     with pytest.raises(Exception, match="--rows 'RP V3'"):
         reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs2", show_progress=False,
                                rows=("RP V3",))
+    with pytest.raises(Exception, match="--rows: name at least one of RP V1"):
+        reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs2", show_progress=False,
+                               rows=())
 
 
 @pytest.mark.parametrize("task", ["pick-and-place", "slide"])

@@ -332,6 +332,8 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
     eval_episodes = 4 if scale == "smoke" else 256
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
     all_rows = methods(task)
+    if rows is not None and not rows:
+        raise ConfigError(f"--rows: name at least one of {', '.join(all_rows)}")
     unknown = sorted(set(rows or ()) - set(all_rows) - {"BC alone"})
     if unknown:
         raise ConfigError(f"--rows {unknown[0]!r}: allowed {', '.join(METHODS)}")

@@ -278,9 +278,19 @@ class Reproduction:
 
 def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Path | None = None,
                                results: str | Path | None = None, resume: bool = False,
-                               eval_episodes: int | None = None, show_progress: bool = True) -> Reproduction:
+                               eval_episodes: int | None = None, show_progress: bool = True,
+                               rows: tuple[str, ...] | None = None) -> Reproduction:
+    """Every method of the scale (or those named in `rows`) one after the other in this process, then the
+    demonstrator on the same protocol, the figure and the JSON."""
     from jaxphase.driver import run_training
 
+    if scale not in SCALES:
+        raise ConfigError(f"--scale {scale!r}: allowed {', '.join(SCALES)}")
+    if rows is not None and not rows:
+        raise ConfigError(f"--rows: name at least one of {', '.join(SCALE_METHODS[scale])}")
+    unknown = [r for r in (rows or ()) if r not in SCALE_METHODS[scale]]
+    if unknown:
+        raise ConfigError(f"--rows {unknown[0]!r}: allowed at --scale {scale}: {', '.join(SCALE_METHODS[scale])}")
     out = Path(out or f"runs/reproduce-pyflags-temporal-{scale}")
     results = Path(results) if results is not None else out
     results.mkdir(parents=True, exist_ok=True)
@@ -288,7 +298,7 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
     eval_episodes = eval_episodes or {"smoke": 16, "demo": 64}.get(scale, 256)
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
     # every preset checked before any training
-    configs = {m: method_config(m, scale, seeds) for m in SCALE_METHODS[scale]}
+    configs = {m: method_config(m, scale, seeds) for m in SCALE_METHODS[scale] if rows is None or m in rows}
     if not resume:  # fail now, not after an hour of training the methods before it
         refuse_existing_runs(out, [METHODS[m] for m in configs])
     start = time.perf_counter()
@@ -323,12 +333,13 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
         say(f"    final score {methods[m]['final_score']:+.3f} (last 10% of training episodes), final beta "
             f"{methods[m]['final_beta']:.2f}, policy alone {methods[m]['policy_score']:+.3f} "
             f"+- {methods[m]['policy_score_se']:.3f}, {methods[m]['wall_s']:.0f} s")
-    demo_cfg = configs["TP V1"]  # every method plays the same env, horizon and opponent
+    demo_cfg = configs.get("TP V1") or method_config("TP V1", scale, seeds)  # every method plays the same env
     demo_mean, demo_se = demonstrator_score(demo_cfg, eval_episodes * 4)
     say(f"demonstrator (eps {demo_cfg.temporal.demo_noise} rule player) on the same protocol: {demo_mean:+.3f} "
         f"+- {demo_se:.3f} over {eval_episodes * 4} episodes")
     summary = {
-        "command": f"jaxphase reproduce pyflags-temporal --scale {scale} --seeds {seeds}",
+        "command": f"jaxphase reproduce pyflags-temporal --scale {scale} --seeds {seeds}"
+                   + (f" --rows {','.join(configs)}" if len(configs) < len(SCALE_METHODS[scale]) else ""),
         "scale": scale, "seeds": seeds, "horizon": demo_cfg.env.horizon,
         "opponent_noise": demo_cfg.env.opponent_noise,
         "demonstrator_score": demo_mean, "demonstrator_score_se": demo_se,
