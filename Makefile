@@ -30,7 +30,7 @@ play: $(STAMP)
 # processes) that compile the same small programs compile them once: 434 s -> 294 s on six test files.
 test: $(STAMP)
 	JAX_COMPILATION_CACHE_DIR=$${JAX_COMPILATION_CACHE_DIR:-$(CURDIR)/.pytest_cache/jax-compilation} \
-	$(BIN)/python -m pytest -q -n 2 --durations=20 --nbmake tests notebooks
+	$(BIN)/python -m pytest -q -n 2 --durations=30 --nbmake tests notebooks
 
 bench: $(STAMP)
 	$(BIN)/jaxphase bench env pyflags

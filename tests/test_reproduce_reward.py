@@ -163,3 +163,23 @@ def test_authors_and_warm_presets_differ_from_ours_only_in_their_listed_keys(tas
                             "pretrain.dagger_episodes", "pretrain.dagger_steps"}
     paper = load_config(preset_path(task, "reward_authors", "paper"))
     assert (paper.reward.update_every, paper.ppo.total_steps) == (200, 6_100_000)
+
+
+def test_metrics_windows_by_hand_and_bad_input_exits_2(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parent.parent / "benchmarks" / "metrics_windows.py"
+    spec = importlib.util.spec_from_file_location("metrics_windows", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    # two seeds, 5 iterations of 100 steps; windows of 200 steps: (0, 200], (200, 400], (400, 600]
+    steps = np.tile(np.arange(1, 6) * 100, 2)
+    seed = np.repeat([0, 1], 5)
+    v = np.array([1, 3, 5, np.nan, 7, 10, 20, 30, 40, 50], float)
+    out = module.window_means({"env_steps": steps, "seed": seed, "m": v}, "m", 200)
+    assert out[0] == [2.0, 5.0, 7.0] and out[1] == [15.0, 35.0, 50.0]
+    assert np.isnan(module.window_means({"env_steps": steps, "seed": seed, "m": np.where(steps > 200, np.nan, v)},
+                                        "m", 200)[0][1])
+    assert module.main([str(tmp_path)]) == 2
+    assert "not a run directory" in capsys.readouterr().err
