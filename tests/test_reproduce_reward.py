@@ -98,11 +98,25 @@ def test_every_row_builds_its_stage_configs_at_every_scale(task):
                 assert cfg.run.seeds == 3 and cfg.env.name == f"fetch-{task}", (scale, m, st.run)
 
 
-def test_reproduce_fetch_reward_smoke_writes_its_rows_figure_and_json(tmp_path):
+def test_reproduce_fetch_reward_smoke_writes_its_rows_figure_and_json(tmp_path, monkeypatch):
+    import jaxphase.driver
+
+    train, seen = jaxphase.driver.run_training, {}
+
+    def run_training(cfg, run, **kwargs):  # what a run stopped before this row would have kept
+        if run.name == "sail":
+            seen["json"] = json.loads((tmp_path / "fetch-reward-pick-and-place-smoke.json").read_text())
+            seen["figure"] = (tmp_path / "fetch-reward-pick-and-place-smoke.png").is_file()
+        return train(cfg, run, **kwargs)
+
+    monkeypatch.setattr(jaxphase.driver, "run_training", run_training)
     rep = reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs", results=tmp_path,
                                  show_progress=False, rows=SMOKE_ROWS)
     s = json.loads(rep.json.read_text())
-    assert set(s["methods"]) == set(SMOKE_ROWS) | {"BC alone"}
+    assert set(s["methods"]) == set(SMOKE_ROWS) | {"BC alone"} and s["rows_pending"] == []
+    assert list(seen["json"]["methods"]) == ["RP V1", "PPO", "authors' chain", "BC alone"] and seen["figure"]
+    assert seen["json"]["rows_pending"] == ["SAIL"]
+    assert seen["json"]["methods"]["PPO"] == s["methods"]["PPO"]
     rows = methods("pick-and-place")
     for m, r in s["methods"].items():
         assert 0.0 <= r["final_success"] <= 1.0 and len(r["final_success_per_seed"]) == 2

@@ -315,9 +315,11 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                            out: str | Path | None = None, results: str | Path | None = None, resume: bool = False,
                            demo_episodes: int | None = None, show_progress: bool = True,
                            rows: tuple[str, ...] | None = None) -> Reproduction:
-    """Every row of the comparison (or those named in `rows`; BC alone and the warm start always), one after the other in this process: the shared warm start (`jaxphase
-    pretrain`), RP V1, RP V2 and PPO from it (`--init-from`), BC alone (the warm start's policy), the
-    appendix-faithful RP V1 and PPO from scratch, and the authors' chain of stages."""
+    """Every row of the comparison (or those named in `rows`; BC alone and the warm start always), one after
+    the other in this process: the shared warm start (`jaxphase pretrain`), BC alone (the warm start's policy) and
+    the floors, then RP V1, RP V2 and PPO from the warm start (`--init-from`), the appendix-faithful RP V1 and PPO
+    from scratch, the authors' chain of stages and the baselines. The figure and JSON are rewritten after each
+    row (`rows_pending` lists those still to train), so a stopped run keeps what it finished."""
     from jaxphase.driver import run_pretrain, run_training
 
     if task not in TASKS:
@@ -353,7 +355,73 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         say(f"[1/{n_jobs}] warm start: behaviour cloning + value pretraining + {warm_cfg.pretrain.dagger_rounds} "
             f"DAgger rounds on {warm_cfg.reward.demo_episodes} demonstration episodes x {seeds} seeds -> {warm_dir}")
         warm = run_pretrain(warm_cfg, warm_dir, show_progress=show_progress)
+    bc_sampled = policy_step_success(warm_dir, eval_episodes, sample=True)
+    bc_mode = policy_step_success(warm_dir, eval_episodes, sample=False)
+    bc_row = {
+        "final_success": float(np.mean(bc_sampled)), "final_success_per_seed": bc_sampled,
+        "seed_spread": float(np.max(bc_sampled) - np.min(bc_sampled)),
+        "mode_success": float(np.mean(bc_mode)), "mode_success_per_seed": bc_mode, "eval_episodes": eval_episodes,
+        "pretrain": {k: v for k, v in warm.items() if not k.endswith("_per_seed") or k.startswith("dagger")},
+        "paper_final_success": None, "train_wall_s": warm.get("wall_s", math.nan),
+        "presets": [str(preset_path(task, "reward_warm", scale).relative_to(CONFIGS.parent))],
+    }
+    say(f"BC alone (the warm start): per-step success {bc_row['final_success']:.3f} sampled, "
+        f"{bc_row['mode_success']:.3f} with the mean action ({eval_episodes} episodes per seed)")
+    v1 = stage_config(task, all_rows["RP V1 appendix"][0], scale, seeds)
+    demo = demonstrator_success(v1, demo_episodes)
+    say(f"rule player on the same protocol: per-step success {demo['step_success']:.3f} +- "
+        f"{demo['step_success_se']:.3f}, final-step success {demo['final_success']:.3f} ({demo_episodes} episodes)")
+    idle = idle_success(v1, demo_episodes)
+    flail = random_success(v1, demo_episodes)
+    say(f"zero actions / uniform random actions on the same protocol: per-step success {idle:.3f} / {flail:.3f}")
     curves, methods_out, per_seed = {}, {}, {}
+
+    def write(done: tuple[str, ...]) -> Reproduction:
+        """The figure and JSON of the rows done so far (after each row, so a stopped run keeps them)."""
+        ordered = {**{m: methods_out[m] for m in rows if m in done}, "BC alone": bc_row}
+        summary = {
+            "command": f"jaxphase reproduce fetch-reward --env {task} --scale {scale} --seeds {seeds}"
+                       + (f" --rows {','.join(rows)}" if len(rows) < len(all_rows) else ""),
+            "env": f"fetch-{task}", "scale": scale, "seeds": seeds, "horizon": 50,
+            "backend": v1.env.backend, "reward_form": v1.env.reward_form,
+            "demonstrator_success": demo["step_success"], "demonstrator_success_se": demo["step_success_se"],
+            "demonstrator_final_success": demo["final_success"], "demonstrator_episodes": demo_episodes,
+            "paper_demonstrator_success": PAPER[task]["demonstrator"], "idle_success": idle,
+            "random_success": flail, "methods": ordered,
+            "rp_v1_beats_by_more_than_the_seed_spread": spread_check({**per_seed, "BC alone": bc_sampled}, "RP V1",
+                                                                     ("RP V2", "PPO (warm start)", "BC alone", "PPO")),
+            "wall_s": round(time.perf_counter() - start, 1),
+            "train_wall_s": round(sum(r["train_wall_s"] for r in ordered.values()), 1),
+            "rows_pending": [m for m in rows if m not in done],
+            "machine": f"{platform.machine()}, {jax.device_count()} {jax.devices()[0].platform} device(s), "
+                       f"{_cores()} cores, jax {jax.__version__}",
+            "definitions": {
+                "final_success": "mean per-step success (share of training steps with the object within 5 cm of the "
+                                 "goal) over each seed's last 10% of PPO updates (the chain: of its last stage), then "
+                                 "the mean over seeds; BC alone: the warm start's policy, actions sampled as in "
+                                 "training, eval_episodes episodes per seed",
+                "seed_spread": "max - min of final_success over seeds",
+                "rp_v1_beats_by_more_than_the_seed_spread": "per other row: RP V1's worst seed above that row's best",
+                "peak_success": "the highest trailing mean (1/30 of the run) of per-step success, mean over seeds",
+                "wall_s": "this call's wall time (a --resume of finished runs only re-measures the floors)",
+                "train_wall_s": "the rows' training wall time, from their logs (BC alone: the warm start's)",
+                "final_beta": "beta at the end of training (1 = the sparse task alone; plain PPO counts as 1)",
+                "idle_success": "per-step success of zero actions (nothing moves) over demonstrator_episodes episodes",
+                "random_success": "per-step success of uniformly random actions in [-1, 1] over demonstrator_episodes "
+                                  "episodes",
+                "demonstrator_success": "per-step success of the rule player over demonstrator_episodes episodes of the "
+                                        "same env and horizon",
+            },
+        }
+        stem = f"fetch-reward-{task}" + ("-smoke" if scale == "smoke" else "")
+        title = f"Fetch{'PickAndPlace' if task == 'pick-and-place' else 'Slide'} reward phasing, {scale} scale"
+        fig = figure(curves, demo["step_success"], results / f"{stem}.png", title, idle, flail,
+                     bc=bc_row["final_success"])
+        path = results / f"{stem}.json"
+        path.write_text(json.dumps(summary, indent=1))
+        return Reproduction(summary, fig, path)
+
+    rep = None
     for m, stages in rows.items():
         stage_curves, wall, train_wall, result, metrics = [], 0.0, 0.0, None, None
         for st in stages:
@@ -395,66 +463,9 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         say(f"    final per-step success {methods_out[m]['final_success']:.3f} (seeds "
             f"{', '.join(f'{x:.3f}' for x in finals)}; last 10% of the last stage's updates), final beta "
             f"{methods_out[m]['final_beta']:.2f}, trained in {train_wall:.0f} s")
-    bc_sampled = policy_step_success(warm_dir, eval_episodes, sample=True)
-    bc_mode = policy_step_success(warm_dir, eval_episodes, sample=False)
-    per_seed["BC alone"] = bc_sampled
-    methods_out["BC alone"] = {
-        "final_success": float(np.mean(bc_sampled)), "final_success_per_seed": bc_sampled,
-        "seed_spread": float(np.max(bc_sampled) - np.min(bc_sampled)),
-        "mode_success": float(np.mean(bc_mode)), "mode_success_per_seed": bc_mode, "eval_episodes": eval_episodes,
-        "pretrain": {k: v for k, v in warm.items() if not k.endswith("_per_seed") or k.startswith("dagger")},
-        "paper_final_success": None, "train_wall_s": warm.get("wall_s", math.nan),
-        "presets": [str(preset_path(task, "reward_warm", scale).relative_to(CONFIGS.parent))],
-    }
-    say(f"BC alone (the warm start): per-step success {methods_out['BC alone']['final_success']:.3f} sampled, "
-        f"{methods_out['BC alone']['mode_success']:.3f} with the mean action ({eval_episodes} episodes per seed)")
-    v1 = stage_config(task, all_rows["RP V1 appendix"][0], scale, seeds)
-    demo = demonstrator_success(v1, demo_episodes)
-    say(f"rule player on the same protocol: per-step success {demo['step_success']:.3f} +- "
-        f"{demo['step_success_se']:.3f}, final-step success {demo['final_success']:.3f} ({demo_episodes} episodes)")
-    idle = idle_success(v1, demo_episodes)
-    flail = random_success(v1, demo_episodes)
-    say(f"zero actions / uniform random actions on the same protocol: per-step success {idle:.3f} / {flail:.3f}")
-    summary = {
-        "command": f"jaxphase reproduce fetch-reward --env {task} --scale {scale} --seeds {seeds}"
-                   + (f" --rows {','.join(rows)}" if len(rows) < len(all_rows) else ""),
-        "env": f"fetch-{task}", "scale": scale, "seeds": seeds, "horizon": 50,
-        "backend": v1.env.backend, "reward_form": v1.env.reward_form,
-        "demonstrator_success": demo["step_success"], "demonstrator_success_se": demo["step_success_se"],
-        "demonstrator_final_success": demo["final_success"], "demonstrator_episodes": demo_episodes,
-        "paper_demonstrator_success": PAPER[task]["demonstrator"], "idle_success": idle,
-        "random_success": flail, "methods": methods_out,
-        "rp_v1_beats_by_more_than_the_seed_spread": spread_check(per_seed, "RP V1",
-                                                                 ("RP V2", "PPO (warm start)", "BC alone", "PPO")),
-        "wall_s": round(time.perf_counter() - start, 1),
-        "train_wall_s": round(sum(r["train_wall_s"] for r in methods_out.values()), 1),
-        "machine": f"{platform.machine()}, {jax.device_count()} {jax.devices()[0].platform} device(s), "
-                   f"{_cores()} cores, jax {jax.__version__}",
-        "definitions": {
-            "final_success": "mean per-step success (share of training steps with the object within 5 cm of the "
-                             "goal) over each seed's last 10% of PPO updates (the chain: of its last stage), then "
-                             "the mean over seeds; BC alone: the warm start's policy, actions sampled as in "
-                             "training, eval_episodes episodes per seed",
-            "seed_spread": "max - min of final_success over seeds",
-            "rp_v1_beats_by_more_than_the_seed_spread": "per other row: RP V1's worst seed above that row's best",
-            "peak_success": "the highest trailing mean (1/30 of the run) of per-step success, mean over seeds",
-            "wall_s": "this call's wall time (a --resume of finished runs only re-measures the floors)",
-            "train_wall_s": "the rows' training wall time, from their logs (BC alone: the warm start's)",
-            "final_beta": "beta at the end of training (1 = the sparse task alone; plain PPO counts as 1)",
-            "idle_success": "per-step success of zero actions (nothing moves) over demonstrator_episodes episodes",
-            "random_success": "per-step success of uniformly random actions in [-1, 1] over demonstrator_episodes "
-                              "episodes",
-            "demonstrator_success": "per-step success of the rule player over demonstrator_episodes episodes of the "
-                                    "same env and horizon",
-        },
-    }
-    stem = f"fetch-reward-{task}" + ("-smoke" if scale == "smoke" else "")
-    title = f"Fetch{'PickAndPlace' if task == 'pick-and-place' else 'Slide'} reward phasing, {scale} scale"
-    fig = figure(curves, demo["step_success"], results / f"{stem}.png", title, idle, flail,
-                 bc=methods_out["BC alone"]["final_success"])
-    path = results / f"{stem}.json"
-    path.write_text(json.dumps(summary, indent=1))
-    return Reproduction(summary, fig, path)
+        rep = write(done=tuple(methods_out))
+        say(f"    figure and summary so far ({len(methods_out)} of {len(rows)} rows): {rep.figure}, {rep.json}")
+    return rep or write(done=())
 
 
 def format_summary(summary: dict) -> str:
