@@ -102,7 +102,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     ckpts = Checkpoints(out / "checkpoints", keep=cfg.run.keep_checkpoints)
     log = RunLog(out, resume) if primary else None
 
-    done_chunks, restored = 0, None
+    done_chunks, restored, wall_before = 0, None, 0.0
     if resume:
         restored = ckpts.restore_latest(state, warn=say)
         if restored is not None:
@@ -112,7 +112,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
                 print(f"resumed from checkpoint {done_chunks} ({done_chunks * cfg.run.chunk_iterations} iterations)",
                       file=sys.stderr)
         if log is not None:
-            log.truncate_after(done_chunks * cfg.run.chunk_iterations)
+            wall_before = log.truncate_after(done_chunks * cfg.run.chunk_iterations)
     if not resume or restored is None:
         state = prepare_start(cfg, trainer, state, out, init_from, say)
         state = jax.device_put(state, state_sharding)
@@ -141,7 +141,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
                     f"{c * per_chunk + 1}..{(c + 1) * per_chunk}); kept the last good {where}"
                 )
             if log is not None:
-                log.write(c * per_chunk, batch, metrics, time.perf_counter() - start)
+                log.write(c * per_chunk, batch, metrics, wall_before + time.perf_counter() - start)
             sps = per_chunk * batch * cfg.run.seeds / dt
             bar.update(per_chunk * batch, sps, _nanmean(metrics[key][:, -1]), _nanmean(metrics["episode_return"][:, -1]),
                        _nanmean(metrics["beta"][:, -1]) if "beta" in metrics else None)

@@ -18,6 +18,7 @@ COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", 
            "teacher_episodes", "teacher_mean_return",
            # RND (jaxphase.rnd)
            "int_reward", "int_reward_normalised", "int_return_std", "predictor_loss", "v_loss_ext", "v_loss_int",
+           # seconds of training since the run began, summed over the processes that trained it (--resume)
            "wall_s")
 
 
@@ -33,8 +34,9 @@ class RunLog:
 
         self._tb = SummaryWriter(str(out / "tb"))
 
-    def truncate_after(self, iteration: int) -> None:
-        """Drop rows past `iteration` (written after the checkpoint we resume from)."""
+    def truncate_after(self, iteration: int) -> float:
+        """Drop rows past `iteration` (written after the checkpoint we resume from); returns the kept rows'
+        `wall_s`, the training time so far, which the resumed process adds its own to."""
         self._file.close()
         rows = [r for r in csv.DictReader(self.path.open()) if int(r["iteration"]) <= iteration]
         with self.path.open("w", newline="") as f:
@@ -43,6 +45,7 @@ class RunLog:
             w.writerows(rows)
         self._file = self.path.open("a", newline="")
         self._csv = csv.DictWriter(self._file, fieldnames=COLUMNS)
+        return max((float(r["wall_s"]) for r in rows if r.get("wall_s")), default=0.0)
 
     def write(self, first_iteration: int, batch: int, metrics: dict, wall_s: float) -> None:
         """metrics: arrays of shape (seeds, iterations)."""

@@ -81,6 +81,10 @@ def test_sigkill_then_resume_equals_a_straight_run(straight, tmp_path):
     assert done.returncode == 0, done.stderr
     assert "resumed from checkpoint" in done.stderr
     assert _rows(out) == _rows(straight)
+    # wall_s adds the resumed process's time to the killed one's: never falls back at the checkpoint
+    for s in ("0", "1"):
+        wall = [float(r["wall_s"]) for r in csv.DictReader((out / "metrics.csv").open()) if r["seed"] == s]
+        assert len(wall) > 2 and all(b >= a for a, b in zip(wall, wall[1:])), wall
     step_a, params_a = _final_params(out)
     step_b, params_b = _final_params(straight)
     assert step_a == step_b == 4
