@@ -1,10 +1,15 @@
 """Discriminator-option pilots of docs/results.md (issue 21): which option keeps the AIRL discriminator informative.
 
     python benchmarks/disc_option_pilots.py [--steps 204800] [--seeds 2] [--only NAME,NAME]
+    python benchmarks/disc_option_pilots.py --base configs/fetch_pick_and_place/reward_warm_cpu.yaml \
+        --init-from runs/reproduce/warm-start --out runs/pilots/disc-warm [--only ...]
 
 Each variant is a list of `--set` overrides of the base preset (default
 configs/fetch_pick_and_place/reward_cpu.yaml: the appendix-faithful RP V1 from scratch, whose discriminator
-separates policy from demonstrations at 0.999 by mid-run). Every variant trains through the same driver as
+separates policy from demonstrations at 0.999 by mid-run). With `--init-from RUN` every variant starts from that
+run's parameters (the reproduction's shared warm start, `jaxphase reproduce fetch-reward`'s `warm-start`; its
+`pretrain:` block is switched off, as the reproduction does), and the reference row, PPO on the sparse reward
+from the same start (`method=ppo`), is available to compare with. Every variant trains through the same driver as
 `jaxphase train` (runs/pilots/disc/<name>, with logs and checkpoints; a finished variant is not retrained), on
 the same seeds and budget, and is measured from its metrics.csv, per seed:
   the discriminator's accuracy on policy and demonstration transitions (mean of its last 10% of updates),
@@ -37,14 +42,24 @@ VARIANTS: dict[str, list[str]] = {
     "label smoothing 0.2": ["reward.disc_label_smoothing=0.2"],
     "replay 8 rollouts": ["reward.disc_replay=8"],
     "authors': 4 steps, lr 7e-5": ["reward.disc_epochs=4", "reward.disc_learning_rate=0.00007"],
+    # the reference: no dense reward at all (its discriminator columns are nan)
+    "PPO (sparse reward alone)": ["method=ppo"],
 }
+REFERENCE = ("PPO (sparse reward alone)",)
+PRETRAIN_OFF = ["pretrain.bc_steps=0", "pretrain.value_steps=0", "pretrain.dagger_rounds=0"]
 
 
 def measure(run: Path) -> dict:
     from jaxphase.logs import read_metrics
-    from jaxphase.reproduce.pyflags_temporal import window_mean
+    from jaxphase.reproduce.pyflags_temporal import window_mean as per_seed_window_mean
 
     m = read_metrics(run / "metrics.csv")
+
+    def window_mean(metrics, key, fraction, head):  # a PPO run has no discriminator metrics
+        if key not in metrics:
+            return [math.nan] * len(np.unique(metrics["seed"]))
+        return per_seed_window_mean(metrics, key, fraction, head=head)
+
     return {
         "disc_acc_policy_per_seed": window_mean(m, "disc_acc_policy", 0.1, head=False),
         "disc_acc_demo_per_seed": window_mean(m, "disc_acc_demo", 0.1, head=False),
@@ -89,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--only", default="", help="comma-separated variant names")
     ap.add_argument("--set", action="append", default=[], help="an override added to every variant")
+    ap.add_argument("--init-from", default=None, help="a run directory every variant starts from (the warm start)")
     ap.add_argument("--out", default="runs/pilots/disc")
     args = ap.parse_args(argv)
 
@@ -100,13 +116,17 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(err, file=sys.stderr)
         return 2
-    common = [f"ppo.total_steps={args.steps}", f"run.seeds={args.seeds}", *args.set]
+    if args.init_from is not None and not (Path(args.init_from) / "checkpoints").is_dir():
+        print(f"--init-from: {args.init_from} is not a run directory (no checkpoints/ in it)", file=sys.stderr)
+        return 2
+    common = [f"ppo.total_steps={args.steps}", f"run.seeds={args.seeds}",
+              *(PRETRAIN_OFF if args.init_from is not None else []), *args.set]
     try:
         configs = {n: load_config(ROOT / args.base, v + common) for n, v in variants.items()}
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    if any(c.method != "reward" for c in configs.values()):
+    if any(c.method != "reward" for n, c in configs.items() if n not in REFERENCE):
         print(f"--base: {args.base} is not a reward-phasing preset (method must be reward)", file=sys.stderr)
         return 2
     out = Path(args.out)
@@ -116,13 +136,17 @@ def main(argv: list[str] | None = None) -> int:
         done = (run / "summary.json").is_file()
         if not done:
             print(f"[{name}] training {cfg.ppo.total_steps:,} steps x {cfg.run.seeds} seeds -> {run}", file=sys.stderr)
-            run_training(cfg, run, resume=(run / "checkpoints").is_dir(), show_progress=True)
+            resume = (run / "checkpoints").is_dir()
+            run_training(cfg, run, resume=resume, show_progress=True,
+                         init_from=None if resume or args.init_from is None else args.init_from)
         results[name] = {"overrides": variants[name], **measure(run), "wall_s": train_wall_s(run),
                          "retrained": not done}
-    text = table(results, args.steps, args.seeds, args.base)
+    base = args.base + ("" if args.init_from is None else f", from {args.init_from}")
+    text = table(results, args.steps, args.seeds, base)
     print(text)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "pilots.json").write_text(json.dumps({"base": args.base, "steps": args.steps, "seeds": args.seeds,
+    (out / "pilots.json").write_text(json.dumps({"base": args.base, "init_from": args.init_from,
+                                                 "steps": args.steps, "seeds": args.seeds,
                                                  "results": results}, indent=1))
     (out / "pilots.md").write_text(text + "\n")
     return 0

@@ -177,3 +177,5 @@ def test_window_means_by_hand_and_the_disc_option_pilots_bad_input_exits_2(tmp_p
     assert "unknown variant 'no such option'" in capsys.readouterr().err
     assert module.main(["--base", "configs/pyflags/temporal_cpu.yaml", "--out", str(tmp_path)]) == 2
     assert "method must be reward" in capsys.readouterr().err
+    assert module.main(["--init-from", str(tmp_path / "nothing"), "--out", str(tmp_path)]) == 2
+    assert "is not a run directory" in capsys.readouterr().err

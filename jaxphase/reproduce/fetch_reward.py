@@ -405,6 +405,8 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                 "peak_success": "the highest trailing mean (1/30 of the run) of per-step success, mean over seeds",
                 "wall_s": "this call's wall time (a --resume of finished runs only re-measures the floors)",
                 "train_wall_s": "the rows' training wall time, from their logs (BC alone: the warm start's)",
+                "rows_pending": "the rows asked for that have not finished training yet (empty once the call ends); "
+                                "the same command with --resume continues them",
                 "final_beta": "beta at the end of training (1 = the sparse task alone; plain PPO counts as 1)",
                 "idle_success": "per-step success of zero actions (nothing moves) over demonstrator_episodes episodes",
                 "random_success": "per-step success of uniformly random actions in [-1, 1] over demonstrator_episodes "
