@@ -84,6 +84,19 @@ def test_demos_command_writes_a_file_that_training_checks(tmp_path, capsys):
 SMOKE_ROWS = ("RP V1", "PPO", "authors' chain", "SAIL")
 
 
+def test_every_row_has_a_colour_of_its_own_in_the_figure():
+    """The figure tells its rows apart: no two rows, nor a row and a floor's line, share a colour (RND and the
+    authors' chain once both drew in brown, 'tab:brown' being 'C5')."""
+    from matplotlib.colors import to_rgb
+
+    from jaxphase.reproduce.fetch_reward import COLOURS
+
+    assert set(COLOURS) == set(methods("pick-and-place"))
+    rgb = [to_rgb(c) for c in COLOURS.values()]
+    assert len(set(rgb)) == len(rgb)
+    assert not {to_rgb("k"), to_rgb("C3")} & set(rgb)  # the rule player / zero actions, random actions
+
+
 @pytest.mark.parametrize("task", ["pick-and-place", "slide"])
 def test_every_row_builds_its_stage_configs_at_every_scale(task):
     from jaxphase.reproduce.fetch_reward import SCALES, stage_config, warm_start_config

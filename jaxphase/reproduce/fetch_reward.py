@@ -242,6 +242,12 @@ def smooth(x: np.ndarray, k: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
+# One colour per row, none shared with another row or with the floors' lines (C3: random actions; black: the rule
+# player, zero actions; the BC line takes its warm-start rows' C2)
+COLOURS = {"RP V1": "C0", "RP V2": "C1", "PPO": "C7", "PPO (warm start)": "C2", "RP V1 appendix": "C4",
+           "authors' chain": "C5", "HER+demos": "C8", "SAIL": "C9", "RND": "C6"}
+
+
 def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, idle: float | None = None,
            flail: float | None = None, bc: float | None = None) -> Path:
     import matplotlib
@@ -249,8 +255,7 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, id
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    colours = {"RP V1": "C0", "RP V2": "C1", "PPO": "C7", "PPO (warm start)": "C2", "RP V1 appendix": "C4",
-               "authors' chain": "C5", "HER+demos": "C8", "SAIL": "C9", "RND": "tab:brown"}
+    colours = COLOURS
     fig, (ax, bx, ex) = plt.subplots(3, 1, figsize=(9, 10), sharex=True, gridspec_kw={"height_ratios": [2, 1, 1]})
     for m, cs in curves.items():
         n = min(len(c["steps"]) for c in cs)
