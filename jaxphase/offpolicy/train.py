@@ -62,6 +62,8 @@ class OffPolicyTrainer:
     chunk_shared: Callable
     train: Callable
     act: Callable  # (state, obs) -> the deterministic action in [-1, 1] (evaluation)
+    rollout: Callable  # (state, key) -> (episodes, figures): one cycle's play, nothing stored
+    gradient_steps: Callable  # (state, shared, key) -> (state, metrics): one cycle's `offpolicy.updates` steps
     env: Any
     action_spec: Any
     algorithm: Shared
@@ -238,6 +240,10 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
         d_state, m = jax.lax.scan(one, state.disc, jax.random.split(key, cfg.sail.disc_steps))
         return state.replace(disc=d_state), jax.tree.map(jnp.mean, m)
 
+    def gradient_steps(state: OffPolicyState, shared: Any, key: jax.Array) -> tuple[OffPolicyState, dict]:
+        (state, _), m = jax.lax.scan(update, (state, shared), jax.random.split(key, o.updates))
+        return state, m
+
     def iteration(state: OffPolicyState, shared: Any = demo_buffer if demo_batch else None):
         rng, k_roll, k_disc, k_upd = jax.random.split(state.rng, 4)
         episodes, figures = rollout(state, k_roll)
@@ -254,7 +260,7 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
             if cfg.sail.disc_steps:
                 state, d_metrics = train_discriminator(state, k_disc)
                 extra.update(d_metrics)
-        (state, _), m = jax.lax.scan(update, (state, shared), jax.random.split(k_upd, o.updates))
+        state, m = gradient_steps(state, shared, k_upd)
         if not td3:  # HER's DDPG moves the targets once per cycle
             state = polyak(state)
         steps = n * horizon
@@ -282,5 +288,5 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
         n_chunks = -(-cfg.iterations // cfg.run.chunk_iterations)
         return jax.lax.scan(lambda s, _: iteration(s), state, None, length=n_chunks * cfg.run.chunk_iterations)
 
-    return OffPolicyTrainer(cfg, init, init_seeds, iteration, chunk, chunk_shared, train, act, raw_env, spec,
-                            Shared(shared_default))
+    return OffPolicyTrainer(cfg, init, init_seeds, iteration, chunk, chunk_shared, train, act, rollout,
+                            gradient_steps, raw_env, spec, Shared(shared_default))
