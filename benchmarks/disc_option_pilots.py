@@ -42,6 +42,8 @@ VARIANTS: dict[str, list[str]] = {
     "label smoothing 0.2": ["reward.disc_label_smoothing=0.2"],
     "replay 8 rollouts": ["reward.disc_replay=8"],
     "authors': 4 steps, lr 7e-5": ["reward.disc_epochs=4", "reward.disc_learning_rate=0.00007"],
+    # a start that plays at the floor (BC without DAgger) may need more of the dense reward than the preset's 0.15
+    "w_init 0.5": ["reward.w_init=0.5"],
     # the reference: no dense reward at all (its discriminator columns are nan)
     "PPO (sparse reward alone)": ["method=ppo"],
 }
