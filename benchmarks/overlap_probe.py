@@ -55,11 +55,15 @@ def make_her():
     state = trainer.init(jax.random.PRNGKey(0))
     state = jax.jit(trainer.iteration)(state)[0]  # a stored cycle, so the gradient steps sample real episodes
     roll = jax.jit(trainer.rollout)
-    grad = jax.jit(trainer.gradient_steps)
-    return roll, grad, state, trainer.algorithm.shared, CYCLE
+
+    def learner(s, shared, key):  # what a learner thread hands back: parameters, not a copy of the 1M replay
+        s, metrics = trainer.gradient_steps(s, shared, key)
+        return (s.actor, s.critic, s.actor_opt, s.critic_opt), metrics
+
+    return roll, jax.jit(learner), state, trainer.algorithm.shared, CYCLE
 
 
-def her_times(repeats: int) -> dict:
+def her_times(repeats: int) -> tuple[dict, int]:
     roll, grad, state, shared, cycle = make_her()
     key = jax.random.PRNGKey(1)
     run_roll = lambda: jax.block_until_ready(roll(state, key))
