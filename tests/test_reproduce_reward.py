@@ -129,7 +129,7 @@ def test_reproduce_fetch_reward_smoke_writes_its_rows_figure_and_json(tmp_path, 
     assert set(s["methods"]) == set(SMOKE_ROWS) | {"BC alone"} and s["rows_pending"] == []
     assert list(seen["json"]["methods"]) == ["RP V1", "PPO", "authors' chain", "BC alone"] and seen["figure"]
     assert seen["json"]["rows_pending"] == ["SAIL"]
-    assert {"rows_pending", "wall_s", "train_wall_s", "final_success"} <= set(s["definitions"])
+    assert {"rows_pending", "wall_s", "train_wall_s", "final_success", "final_episode_success"} <= set(s["definitions"])
     assert seen["json"]["methods"]["PPO"] == s["methods"]["PPO"]
     rows = methods("pick-and-place")
     for m, r in s["methods"].items():

@@ -406,6 +406,9 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                                  "the mean over seeds; BC alone: the warm start's policy, actions sampled as in "
                                  "training, eval_episodes episodes per seed",
                 "seed_spread": "max - min of final_success over seeds",
+                "final_episode_success": "episode success (the object at the goal on an episode's last step) of each "
+                                         "seed's last logged iteration, mean over seeds: that iteration's few "
+                                         "episodes only (HER+demos and SAIL: 2 or 4 per seed), so coarse and noisy",
                 "rp_v1_beats_by_more_than_the_seed_spread": "per other row: RP V1's worst seed above that row's best",
                 "peak_success": "the highest trailing mean (1/30 of the run) of per-step success, mean over seeds",
                 "wall_s": "this call's wall time (a --resume of finished runs only re-measures the floors)",
