@@ -119,8 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--env", choices=["pick-and-place", "slide"], default="pick-and-place",
                      help="fetch-reward only: the Fetch task (default pick-and-place)")
     rep.add_argument("--scale", choices=["cpu", "paper", "smoke", "demo"], default="cpu",
-                     help="cpu: the *_cpu.yaml presets (about an hour on 2 cores); paper: the appendix's settings; "
-                          "smoke: seconds, checks the pipeline only; demo (pyflags-temporal): TP V1 against PPO in "
+                     help="cpu: the *_cpu.yaml presets (fetch-reward: under 90 minutes on 2 cores at --steps' "
+                          "default); paper: the appendix's settings; smoke: seconds, checks the pipeline only; demo (pyflags-temporal): TP V1 against PPO in "
                           "a few minutes, what `make run` shows")
     rep.add_argument("--seeds", type=_positive_int, default=None,
                      help="seeds per method, trained as one vmap (default 4 for pyflags-temporal, 2 for fetch-reward)")
@@ -130,10 +130,15 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--eval-episodes", type=_positive_int, default=None,
                      help="pyflags-temporal: episodes per seed for the final policy (default 256; the demonstrator "
                           "gets 4x); fetch-reward: the rule player's episodes (default 512)")
+    rep.add_argument("--steps", type=_positive_int, default=None,
+                     help="fetch-reward only: the on-policy rows' env steps per seed (the authors' chain splits them "
+                          "into its stages; HER+demos and SAIL keep their presets'); default 307200 at --scale cpu, "
+                          "the presets' otherwise")
     rep.add_argument("--rows", default=None, metavar="A,B",
-                     help="the rows to train, comma-separated (default all). fetch-reward: RP V1, RP V2, "
-                          "'PPO (warm start)', 'RP V1 appendix', PPO, \"authors' chain\", HER+demos, SAIL, RND; the "
-                          "warm start and BC alone always. pyflags-temporal: the scale's methods (TP V1, TP V2, "
+                     help="the rows to train, comma-separated, or all. fetch-reward: RP V1, RP V2, "
+                          "'PPO (warm start)', 'RP V1 appendix', PPO, \"authors' chain\" (these six by default), "
+                          "HER+demos, SAIL, RND; the warm start and BC alone always. pyflags-temporal "
+                          "(default all): the scale's methods (TP V1, TP V2, "
                           "TP V3, 'TP V1 appendix', 'TP V1 authors', 'TP no IS', 'TP fixed step', PPO, HER+demos, "
                           "SAIL, RND at cpu scale); the demonstrator always")
     rep.add_argument("--quiet", action="store_true", help="no progress output")
@@ -432,8 +437,10 @@ def _reproduce(args: argparse.Namespace) -> int:
             if args.scale == "demo":
                 raise ConfigError("--scale demo is for pyflags-temporal; fetch-reward allows cpu, paper, smoke")
             rep = reproduce_fetch_reward(args.env, args.scale, args.seeds or 2, args.out, args.results, args.resume,
-                                         args.eval_episodes, show_progress=not args.quiet, rows=rows)
+                                         args.eval_episodes, show_progress=not args.quiet, rows=rows, steps=args.steps)
         else:
+            if args.steps is not None:
+                raise ConfigError("--steps is for fetch-reward; pyflags-temporal's budgets are its presets'")
             default_seeds = 2 if args.scale == "demo" else 4
             rep = reproduce_pyflags_temporal(args.scale, args.seeds or default_seeds, args.out, args.results, args.resume,
                                              args.eval_episodes, show_progress=not args.quiet, rows=rows)

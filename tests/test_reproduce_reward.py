@@ -111,6 +111,32 @@ def test_every_row_builds_its_stage_configs_at_every_scale(task):
                 assert cfg.run.seeds == 3 and cfg.env.name == f"fetch-{task}", (scale, m, st.run)
 
 
+def test_default_rows_and_steps_give_the_cpu_budget_that_fits_90_minutes(tmp_path, capsys):
+    from jaxphase.reproduce.fetch_reward import CPU_STEPS, DEFAULT_ROWS, default_steps, select_rows, stage_config
+
+    assert tuple(select_rows("slide", None)) == DEFAULT_ROWS == (
+        "RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO", "authors' chain")
+    assert tuple(select_rows("slide", ("all",))) == tuple(methods("slide"))  # the baselines too, in figure order
+    assert tuple(select_rows("slide", ("RND", "RP V1"))) == ("RP V1", "RND")
+    assert CPU_STEPS == 307_200 and default_steps("cpu") == CPU_STEPS and default_steps("paper") is None
+    rows = methods("pick-and-place")
+    cfg = stage_config("pick-and-place", rows["RP V1"][0], "cpu", 2, CPU_STEPS)
+    assert cfg.ppo.total_steps == 307_200 and cfg.iterations == 300 and cfg.ppo.batch_size == 1024
+    assert [stage_config("pick-and-place", st, "cpu", 2, CPU_STEPS).ppo.total_steps
+            for st in rows["authors' chain"]] == [102_400] * 3  # one budget split by the chain's stages
+    assert stage_config("pick-and-place", rows["RND"][0], "cpu", 2, CPU_STEPS).ppo.total_steps == 307_200
+    her = stage_config("pick-and-place", rows["HER+demos"][0], "cpu", 2, CPU_STEPS)
+    assert her.offpolicy.total_steps == stage_config("pick-and-place", rows["HER+demos"][0], "cpu", 2).offpolicy.total_steps
+    assert stage_config("pick-and-place", rows["PPO"][0], "cpu", 2).ppo.total_steps == 614_400  # the preset's own
+    out = str(tmp_path / "x")
+    assert main(["reproduce", "fetch-reward", "--steps", "100", "--out", out, "--quiet"]) == 2
+    assert "--steps 100: allowed 3,072 or more" in capsys.readouterr().err
+    assert main(["reproduce", "pyflags-temporal", "--steps", "3072", "--out", out, "--quiet"]) == 2
+    assert "--steps is for fetch-reward" in capsys.readouterr().err
+    assert main(["reproduce", "fetch-reward", "--rows", "RP V9", "--out", out, "--quiet"]) == 2
+    assert "allowed RP V1, RP V2" in capsys.readouterr().err and not (tmp_path / "x").exists()
+
+
 def test_reproduce_fetch_reward_smoke_writes_its_rows_figure_and_json(tmp_path, monkeypatch):
     import jaxphase.driver
 

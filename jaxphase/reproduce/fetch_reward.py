@@ -72,6 +72,12 @@ def methods(task: str) -> dict[str, tuple[Stage, ...]]:
 
 
 OFFPOLICY_STEMS = ("her_demos", "sail")
+# The rows a call trains when --rows is not given: issue 21's comparison. The baselines (HER+demos, SAIL, RND)
+# train with --rows all or by name; with them a CPU-scale call takes about 3 hours instead of under 90 minutes.
+DEFAULT_ROWS = ("RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO", "authors' chain")
+# The on-policy rows' budget per seed at CPU scale (the *_cpu.yaml presets say 614,400): at 307,200 the default
+# rows fit 90 minutes on 2 cores (docs/results.md); --steps 614400 is the 2026-12-21 run.
+CPU_STEPS = 307_200
 
 
 METHODS = tuple(methods("pick-and-place")) + ("BC alone",)
@@ -102,7 +108,14 @@ def preset(task: str, method: str, scale: str) -> Path:
     return preset_path(task, PAPER_PRESETS[method], scale)
 
 
-def stage_config(task: str, stage: Stage, scale: str, seeds: int) -> TrainConfig:
+def default_steps(scale: str) -> int | None:
+    """The on-policy rows' budget per seed when --steps is not given (None: the presets' own)."""
+    return CPU_STEPS if scale == "cpu" else None
+
+
+def stage_config(task: str, stage: Stage, scale: str, seeds: int, steps: int | None = None) -> TrainConfig:
+    """The stage's preset with its overrides; `steps` replaces an on-policy row's ppo.total_steps (the chain's
+    stages split it); the off-policy rows keep their presets' budgets."""
     path = preset_path(task, stage.stem, scale)
     overrides = [f"run.seeds={seeds}"]
     if scale == "smoke" and stage.stem in OFFPOLICY_STEMS:
@@ -110,6 +123,8 @@ def stage_config(task: str, stage: Stage, scale: str, seeds: int) -> TrainConfig
     elif scale == "smoke":
         overrides += SMOKE + SMOKE_REWARD + (SMOKE_PRETRAIN if stage.stem == "reward_warm" else [])
     overrides += list(stage.overrides)
+    if steps is not None and stage.stem not in OFFPOLICY_STEMS:
+        overrides.append(f"ppo.total_steps={steps}")
     cfg = load_config(path, overrides)
     if stage.steps_share > 1:
         cfg = load_config(path, overrides + [f"ppo.total_steps={max(cfg.ppo.batch_size, cfg.ppo.total_steps // stage.steps_share)}"])
@@ -121,9 +136,21 @@ def warm_start_config(task: str, scale: str, seeds: int) -> TrainConfig:
     return load_config(preset_path(task, "reward_warm", scale), overrides)
 
 
-def method_config(task: str, method: str, scale: str, seeds: int) -> TrainConfig:
+def method_config(task: str, method: str, scale: str, seeds: int, steps: int | None = None) -> TrainConfig:
     """The config of a one-stage row (the first stage of the chain)."""
-    return stage_config(task, methods(task)[method][0], scale, seeds)
+    return stage_config(task, methods(task)[method][0], scale, seeds, steps)
+
+
+def select_rows(task: str, rows: tuple[str, ...] | None) -> dict[str, tuple[Stage, ...]]:
+    """The rows to train, in the figure's order: `rows` by name, ("all",) for every row, None for DEFAULT_ROWS."""
+    all_rows = methods(task)
+    if rows is not None and not rows:
+        raise ConfigError(f"--rows: name at least one of {', '.join(all_rows)}, or all")
+    wanted = DEFAULT_ROWS if rows is None else tuple(all_rows) if tuple(rows) == ("all",) else rows
+    unknown = sorted(set(wanted) - set(all_rows) - {"BC alone"})
+    if unknown:
+        raise ConfigError(f"--rows {unknown[0]!r}: allowed {', '.join(METHODS)}, or all")
+    return {m: st for m, st in all_rows.items() if m in wanted}
 
 
 def policy_step_success(run: Path, episodes: int, seed: int = 12345, sample: bool = True) -> list[float]:
@@ -319,9 +346,10 @@ def spread_check(per_seed: dict[str, list[float]], method: str, others: tuple[st
 def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", seeds: int = 2,
                            out: str | Path | None = None, results: str | Path | None = None, resume: bool = False,
                            demo_episodes: int | None = None, show_progress: bool = True,
-                           rows: tuple[str, ...] | None = None) -> Reproduction:
-    """Every row of the comparison (or those named in `rows`; BC alone and the warm start always), one after
-    the other in this process: the shared warm start (`jaxphase pretrain`), BC alone (the warm start's policy) and
+                           rows: tuple[str, ...] | None = None, steps: int | None = None) -> Reproduction:
+    """The comparison's rows (`rows`: names, ("all",), or None for DEFAULT_ROWS; BC alone and the warm start
+    always), one after the other in this process, the on-policy rows at `steps` env steps per seed (default:
+    CPU_STEPS at CPU scale, the presets' budgets otherwise): the shared warm start (`jaxphase pretrain`), BC alone (the warm start's policy) and
     the floors, then RP V1, RP V2 and PPO from the warm start (`--init-from`), the appendix-faithful RP V1 and PPO
     from scratch, the authors' chain of stages and the baselines. The figure and JSON are rewritten after each
     row (`rows_pending` lists those still to train), so a stopped run keeps what it finished."""
@@ -331,6 +359,15 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         raise ConfigError(f"--env {task!r}: allowed {', '.join(TASKS)}")
     if scale not in SCALES:
         raise ConfigError(f"--scale {scale!r}: allowed {', '.join(SCALES)}")
+    all_rows = methods(task)
+    rows = select_rows(task, rows)
+    steps_given = steps
+    steps = default_steps(scale) if steps is None else steps
+    warm_cfg = warm_start_config(task, scale, seeds)
+    least = warm_cfg.ppo.batch_size * len(all_rows["authors' chain"])  # a PPO batch per stage of the chain
+    if steps is not None and steps < least:
+        raise ConfigError(f"--steps {steps}: allowed {least:,} or more (one PPO batch of {warm_cfg.ppo.batch_size:,} "
+                          f"per stage of the authors' chain)")
     out = Path(out or f"runs/reproduce-fetch-reward-{task}-{scale}")
     results = Path(results) if results is not None else out
     results.mkdir(parents=True, exist_ok=True)
@@ -338,15 +375,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
     demo_episodes = demo_episodes or (8 if scale == "smoke" else 512)
     eval_episodes = 4 if scale == "smoke" else 256
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
-    all_rows = methods(task)
-    if rows is not None and not rows:
-        raise ConfigError(f"--rows: name at least one of {', '.join(all_rows)}")
-    unknown = sorted(set(rows or ()) - set(all_rows) - {"BC alone"})
-    if unknown:
-        raise ConfigError(f"--rows {unknown[0]!r}: allowed {', '.join(METHODS)}")
-    rows = {m: st for m, st in all_rows.items() if rows is None or m in rows}
-    warm_cfg = warm_start_config(task, scale, seeds)
-    configs = {st.run: stage_config(task, st, scale, seeds) for stages in rows.values() for st in stages}
+    configs = {st.run: stage_config(task, st, scale, seeds, steps) for stages in rows.values() for st in stages}
     if not resume:
         refuse_existing_runs(out, [WARM_START] + list(configs))
     start = time.perf_counter()
@@ -386,7 +415,10 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         ordered = {**{m: methods_out[m] for m in rows if m in done}, "BC alone": bc_row}
         summary = {
             "command": f"jaxphase reproduce fetch-reward --env {task} --scale {scale} --seeds {seeds}"
-                       + (f" --rows {','.join(rows)}" if len(rows) < len(all_rows) else ""),
+                       + (f" --steps {steps_given}" if steps_given is not None else "")
+                       + ("" if tuple(rows) == DEFAULT_ROWS else " --rows all" if len(rows) == len(all_rows)
+                          else f" --rows {','.join(rows)}"),
+            "on_policy_steps_per_seed": steps,
             "env": f"fetch-{task}", "scale": scale, "seeds": seeds, "horizon": 50,
             "backend": v1.env.backend, "reward_form": v1.env.reward_form,
             "demonstrator_success": demo["step_success"], "demonstrator_success_se": demo["step_success_se"],
