@@ -237,3 +237,33 @@ def test_metrics_windows_by_hand_and_bad_input_exits_2(tmp_path, capsys):
                                         "m", 200)[0][1])
     assert module.main([str(tmp_path)]) == 2
     assert "not a run directory" in capsys.readouterr().err
+
+
+def test_budget_prefix_tells_a_prefix_from_a_different_run_and_exits_2_on_none(tmp_path, capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parent.parent / "benchmarks" / "budget_prefix.py"
+    spec = importlib.util.spec_from_file_location("budget_prefix", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+
+    def write(run, values):  # values[seed] per iteration
+        run.mkdir(parents=True)
+        lines = ["iteration,env_steps,seed,step_success"]
+        lines += [f"{i + 1},{(i + 1) * 10},{s},{v}" for i in range(len(values[0])) for s, vs in enumerate(values)
+                  for v in [vs[i]]]
+        (run / "metrics.csv").write_text("\n".join(lines) + "\n")
+
+    long = [[0.1, 0.2, 0.3, 0.4, 0.5, 0.6], [0.0, 0.5, 1.0, 0.5, 0.0, 0.5]]
+    write(tmp_path / "long" / "a", long)
+    write(tmp_path / "long" / "b", long)
+    write(tmp_path / "short" / "a", [x[:3] for x in long])
+    write(tmp_path / "short" / "b", [[0.1, 0.2, 0.35], [0.0, 0.5, 1.0]])
+    write(tmp_path / "short" / "c", [[0.1], [0.2]])  # not in the longer run: left out
+    lines = module.compare(tmp_path / "short", tmp_path / "long", "step_success")
+    assert lines == ["a: 3 iterations, identical to the longer run's first ones; final 10% of 3: 0.3000, 1.0000 "
+                     "(short) / 0.3000, 1.0000 (long)",
+                     "b: 3 iterations, differs; final 10% of 3: 0.3500, 1.0000 (short) / 0.3000, 1.0000 (long)"]
+    assert module.main([str(tmp_path / "short"), str(tmp_path / "nowhere")]) == 2
+    assert "hold no run" in capsys.readouterr().err
