@@ -120,8 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="fetch-reward only: the Fetch task (default pick-and-place)")
     rep.add_argument("--scale", choices=["cpu", "paper", "smoke", "demo"], default="cpu",
                      help="cpu: the *_cpu.yaml presets (fetch-reward: under 90 minutes on 2 cores at --steps' "
-                          "default); paper: the appendix's settings; smoke: seconds, checks the pipeline only; demo (pyflags-temporal): TP V1 against PPO in "
-                          "a few minutes, what `make run` shows")
+                          "default); paper: the appendix's settings; smoke: seconds, checks the pipeline only; "
+                          "demo (pyflags-temporal): TP V1 against PPO in a few minutes, what `make run` shows")
     rep.add_argument("--seeds", type=_positive_int, default=None,
                      help="seeds per method, trained as one vmap (default 4 for pyflags-temporal, 2 for fetch-reward)")
     rep.add_argument("--out", default=None, help="run directory (default runs/reproduce-<experiment>-<scale>)")

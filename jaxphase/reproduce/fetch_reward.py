@@ -349,8 +349,8 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                            rows: tuple[str, ...] | None = None, steps: int | None = None) -> Reproduction:
     """The comparison's rows (`rows`: names, ("all",), or None for DEFAULT_ROWS; BC alone and the warm start
     always), one after the other in this process, the on-policy rows at `steps` env steps per seed (default:
-    CPU_STEPS at CPU scale, the presets' budgets otherwise): the shared warm start (`jaxphase pretrain`), BC alone (the warm start's policy) and
-    the floors, then RP V1, RP V2 and PPO from the warm start (`--init-from`), the appendix-faithful RP V1 and PPO
+    CPU_STEPS at CPU scale, the presets' budgets otherwise): the shared warm start (`jaxphase pretrain`), BC
+    alone (the warm start's policy) and the floors, then RP V1, RP V2 and PPO from the warm start (`--init-from`), the appendix-faithful RP V1 and PPO
     from scratch, the authors' chain of stages and the baselines. The figure and JSON are rewritten after each
     row (`rows_pending` lists those still to train), so a stopped run keeps what it finished."""
     from jaxphase.driver import run_pretrain, run_training
