@@ -70,6 +70,8 @@ def measure(run: Path) -> dict:
         "entropy_first_per_seed": window_mean(m, "entropy", 0.1, head=True),
         "entropy_last_per_seed": window_mean(m, "entropy", 0.1, head=False),
         "step_success_last_per_seed": window_mean(m, "step_success", 0.1, head=False),
+        # the mean over all updates: the success of the training episodes, the cost of learning (issue 38)
+        "mean_training_success_per_seed": window_mean(m, "step_success", 1.0, head=False),
     }
 
 
@@ -87,15 +89,18 @@ def fmt(values, spec: str = ".3f") -> str:
 def table(results: dict, steps: int, seeds: int, base: str) -> str:
     lines = [f"disc option pilots: {base}, {steps:,} steps x {seeds} seeds (per seed)", "",
              "| variant | disc. accuracy policy / demo, last 10% | dense reward per step, first -> last 10% | "
-             "entropy first -> last | per-step success, last 10% (mean) | training time |",
-             "| --- | --- | --- | --- | --- | --- |"]
+             "entropy first -> last | per-step success, last 10% (mean) | mean training success (mean) | "
+             "training time |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
     for name, r in results.items():
         acc = "; ".join(f"{p:.3f} / {d:.3f}" for p, d in zip(r["disc_acc_policy_per_seed"], r["disc_acc_demo_per_seed"]))
         dense = "; ".join(f"{a:.3f} -> {b:.3f}" for a, b in
                           zip(r["dense_reward_first_per_seed"], r["dense_reward_last_per_seed"]))
         ent = "; ".join(f"{a:.1f} -> {b:.1f}" for a, b in zip(r["entropy_first_per_seed"], r["entropy_last_per_seed"]))
         succ = r["step_success_last_per_seed"]
-        lines.append(f"| {name} | {acc} | {dense} | {ent} | {fmt(succ)} ({np.mean(succ):.3f}) | {r['wall_s']:.0f} s |")
+        train = r["mean_training_success_per_seed"]
+        lines.append(f"| {name} | {acc} | {dense} | {ent} | {fmt(succ)} ({np.mean(succ):.3f}) | {fmt(train)} "
+                     f"({np.mean(train):.3f}) | {r['wall_s']:.0f} s |")
     return "\n".join(lines)
 
 

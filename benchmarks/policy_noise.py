@@ -11,27 +11,15 @@ table (mean over seeds +- standard error from the episodes, then the per-seed me
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
-import jax
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from jaxphase.config import ConfigError, load_config  # noqa: E402
-from jaxphase.envs_registry import make_env  # noqa: E402
-from jaxphase.evaluate import demonstrator_score, game_score  # noqa: E402
+from jaxphase.evaluate import demonstrator_score, rule_score  # noqa: E402
 from jaxphase.reproduce.pyflags_temporal import ACTION_MODES, policy_episode_scores, standard_error  # noqa: E402
-
-
-def clean_rule_score(cfg, episodes: int, seed: int = 12345) -> tuple[float, float]:
-    env, _ = make_env(cfg.env)
-    keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
-    sc = np.asarray(jax.jit(jax.vmap(lambda k: game_score(env, lambda s, _: env.rule_action(s), cfg.env.horizon,
-                                                          k)))(keys))
-    return float(sc.mean()), float(sc.std(ddof=1) / math.sqrt(episodes))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         sc = policy_episode_scores(args.run, cfg, args.episodes, actions=mode)
         per_seed = ", ".join(f"{x:+.3f}" for x in sc.mean(axis=1))
         print(f"| policy, {mode} | {sc.mean():+.3f} +- {standard_error(sc):.3f} | {per_seed} |", flush=True)
-    for name, (m, se) in (("clean rule player", clean_rule_score(cfg, 4 * args.episodes)),
+    for name, (m, se) in (("clean rule player", rule_score(cfg, 4 * args.episodes)),
                           ("demonstrator (noisy rule)", demonstrator_score(cfg, 4 * args.episodes))):
         print(f"| {name} | {m:+.3f} +- {se:.3f} | |", flush=True)
     return 0

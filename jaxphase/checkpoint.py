@@ -41,16 +41,19 @@ class Checkpoints:
     def restore_latest(self, like: Any, warn: Callable[[str], None] = print) -> tuple[int, Any] | None:
         """(step, state) of the newest checkpoint that restores into the structure of `like` (arrays, or
         `jax.eval_shape`'s shapes: nothing needs to be computed or compiled to restore), or None."""
-        dtype = lambda x: x.dtype if hasattr(x, "dtype") else np.asarray(x).dtype
-        abstract = jax.tree.map(lambda x: np.zeros(np.shape(x), dtype(x)), like)
         for step in reversed(self.steps()):
             try:
-                state = self.manager.restore(step, args=ocp.args.StandardRestore(abstract))
-                return step, state
+                return step, self.restore(step, like)
             except Exception as err:  # a damaged checkpoint: fall back to the previous one
                 warn(f"checkpoint {step} in {self.directory} cannot be restored ({type(err).__name__}); "
                      f"trying the previous one")
         return None
+
+    def restore(self, step: int, like: Any) -> Any:
+        """The state of checkpoint `step`, into the structure of `like` (as `restore_latest`)."""
+        dtype = lambda x: x.dtype if hasattr(x, "dtype") else np.asarray(x).dtype
+        abstract = jax.tree.map(lambda x: np.zeros(np.shape(x), dtype(x)), like)
+        return self.manager.restore(step, args=ocp.args.StandardRestore(abstract))
 
     def close(self) -> None:
         self.manager.close()

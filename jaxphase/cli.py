@@ -114,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("reproduce", help="train the paper's comparisons and write their figure and JSON summary")
     rep.add_argument("experiment", choices=["pyflags-temporal", "fetch-reward"],
-                     help="pyflags-temporal: Figures A.2 and A.3 (temporal phasing variants and ablations vs PPO); "
+                     help="pyflags-temporal: what the curriculum adds, rows by what they assume of the demonstrator "
+                          "(--rows all: also Figures A.2, A.3's variants and ablations); "
                           "fetch-reward: Figures A.4 / A.5 (reward phasing V1, V2 vs PPO on the sparse reward)")
     rep.add_argument("--env", choices=["pick-and-place", "slide"], default="pick-and-place",
                      help="fetch-reward only: the Fetch task (default pick-and-place)")
@@ -137,10 +138,12 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--rows", default=None, metavar="A,B",
                      help="the rows to train, comma-separated, or all. fetch-reward: RP V1, RP V2, "
                           "'PPO (warm start)', 'RP V1 appendix', PPO, \"authors' chain\" (these six by default), "
-                          "HER+demos, SAIL, RND; the warm start and BC alone always. pyflags-temporal "
-                          "(default all): the scale's methods (TP V1, TP V2, "
-                          "TP V3, 'TP V1 appendix', 'TP V1 authors', 'TP no IS', 'TP fixed step', PPO, HER+demos, "
-                          "SAIL, RND at cpu scale); the demonstrator always")
+                          "HER+demos, SAIL, RND; the warm start, 'BC + DAgger (warm start)' and BC always. "
+                          "pyflags-temporal: by default at cpu scale the rows by what they assume ('TP act-only', "
+                          "'BC then PPO', 'TP V1 appendix', 'TP V1', 'PPO + BC', DAgger, PPO, RND, 'TP V1 anneal', "
+                          "'PPO + BC anneal', 'TP V1 filtered BC', 'PPO + filtered BC'); all adds TP V2, TP V3, "
+                          "'TP V1 authors', 'TP no IS', 'TP fixed step', HER+demos, SAIL; the demonstrator and the "
+                          "clean rule player always")
     rep.add_argument("--quiet", action="store_true", help="no progress output")
 
     demos = sub.add_parser("demos", help="collect reward phasing's demonstrations (the rule player) into an .npz")

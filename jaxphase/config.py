@@ -34,7 +34,7 @@ DEMO_NOISE_MODES = ("per_dim", "per_step")  # eps noise drawn per action dimensi
 DEMO_QS = ("density", "constant")  # the stored behaviour probability: the noisy player's, or the authors' constants
 Z_FORMS = ("appendix", "authors")  # Z over demonstrator steps, or the mask inside the clip (+ L_RL / batch size)
 # temporal.demo_loss: the objective on demonstrator steps (jaxphase.temporal.imitation)
-DEMO_LOSSES = ("is", "sil", "awr", "dapg", "bc")
+DEMO_LOSSES = ("is", "sil", "awr", "dapg", "bc", "filtered_bc")
 # imitate the action the noisy demonstrator took, its clean rule action, or that action with fire = 1 also while
 # the gun reloads (the same play: the game ignores fire then; a label without the step at reload 0)
 BC_TARGETS = ("taken", "rule", "rule_intent")
@@ -43,6 +43,7 @@ IMITATION_LOG_STDS = ("learned", "fixed")  # the imitation term trains the polic
 # which steps the imitation term covers: the demonstrator's, or every step (the RL policy's labelled with the
 # rule action, as DAgger does: needs bc_target rule)
 IMITATION_STEPS = ("demo", "all")
+IMITATION_DECAYS = ("none", "after_beta_1")  # temporal.imitation_decay: the coefficient held, or annealed at beta 1
 # the IS term's w_r log Z: maximised as in guided policy search (loss - w_r log Z), or the spec's literal + w_r log Z
 LOG_Z_SIGN = {"maximise": -1.0, "minimise": 1.0}  # the sign of w_r log Z in the loss
 LOG_Z_SIGNS = tuple(LOG_Z_SIGN)
@@ -212,6 +213,14 @@ class TemporalConfig:
     bc_target: str = "taken"
     imitation_log_std: str = "learned"
     imitation_steps: str = "demo"
+    # Beyond the rule (docs/temporal_phasing.md, "Imitation that steps aside"): "after_beta_1" anneals the
+    # imitation coefficient linearly to imitation_coef x imitation_decay_floor over imitation_decay_iterations
+    # iterations once beta is 1; demo_loss "filtered_bc" drops the label on the RL steps whose own action
+    # had a positive advantage. pg_coef scales the policy-gradient terms (L_RL + L_IS): 0 is DAgger alone.
+    imitation_decay: str = "none"
+    imitation_decay_iterations: int = 250
+    imitation_decay_floor: float = 0.0
+    pg_coef: float = 1.0
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         mixing=(lambda v: v in MIXINGS, f"one of {', '.join(MIXINGS)}"),
@@ -240,6 +249,10 @@ class TemporalConfig:
         bc_target=(lambda v: v in BC_TARGETS, f"one of {', '.join(BC_TARGETS)}"),
         imitation_log_std=(lambda v: v in IMITATION_LOG_STDS, f"one of {', '.join(IMITATION_LOG_STDS)}"),
         imitation_steps=(lambda v: v in IMITATION_STEPS, f"one of {', '.join(IMITATION_STEPS)}"),
+        imitation_decay=(lambda v: v in IMITATION_DECAYS, f"one of {', '.join(IMITATION_DECAYS)}"),
+        imitation_decay_iterations=(_positive, "an integer >= 1 (iterations)"),
+        imitation_decay_floor=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1] (a share of imitation_coef)"),
+        pg_coef=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1] (0: no policy gradient, DAgger alone)"),
     )
 
 
@@ -653,6 +666,13 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
                           f"'per_step' and temporal.demo_jitter=0, got {t.demo_noise_mode!r} and {t.demo_jitter}")
     if t.imitation_steps == "all" and t.bc_target == "taken":
         raise ConfigError(f"temporal.imitation_steps='all' labels the RL policy's steps with the rule action: it "
+                          f"needs temporal.bc_target 'rule' or 'rule_intent', got {t.bc_target!r}")
+    if t.pg_coef == 0.0 and (t.demo_loss == "is" or t.imitation_coef == 0.0):
+        raise ConfigError("temporal.pg_coef=0 leaves the policy no loss: it needs an imitation term (temporal.demo_loss "
+                          f"bc, dapg, sil, awr or filtered_bc with temporal.imitation_coef > 0), got demo_loss="
+                          f"{t.demo_loss!r}, imitation_coef={t.imitation_coef}")
+    if t.demo_loss == "filtered_bc" and t.bc_target == "taken":
+        raise ConfigError("temporal.demo_loss='filtered_bc' filters a rule label by the policy's own advantage: it "
                           f"needs temporal.bc_target 'rule' or 'rule_intent', got {t.bc_target!r}")
     if cfg.method in ("temporal", "reward") and cfg.env.action_space != "appendix" and cfg.env.name.startswith("pyflags"):
         raise ConfigError(f"env.action_space={cfg.env.action_space!r}: method={cfg.method} needs 'appendix' (the rule "

@@ -140,3 +140,13 @@ def demonstrator_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tu
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
     scores = np.asarray(jax.jit(jax.vmap(lambda k: game_score(env, act, cfg.env.horizon, k)))(keys))
     return float(scores.mean()), float(scores.std(ddof=1) / math.sqrt(episodes))
+
+
+def rule_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tuple[float, float]:
+    """Mean and standard error of the game score of the clean rule player (no noise) as blue on the training
+    protocol: the level a policy must pass to do better than the rule it learned from."""
+    env, _ = make_env(cfg.env)
+    keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
+    play = lambda k: game_score(env, lambda s, _: env.rule_action(s), cfg.env.horizon, k)
+    scores = np.asarray(jax.jit(jax.vmap(play))(keys))
+    return float(scores.mean()), float(scores.std(ddof=1) / math.sqrt(episodes))

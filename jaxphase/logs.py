@@ -13,6 +13,7 @@ COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", 
            "phase_episodes", "rl_fraction", "is_loss", "demo_log_rho", "step_success", "target_reward", "w",
            "dense_reward", "blended_reward", "disc_loss", "disc_acc_policy", "disc_acc_demo", "disc_active",
            "learning_rate", "ent_coef", "imitation_loss", "rule_distance", "fire_gap", "disc_grad_penalty",
+           "imitation_scale",
            # the off-policy learners (jaxphase.offpolicy)
            "critic_loss", "actor_loss", "bc_loss", "q_filter_kept", "q_mean", "target_mean", "teacher_entered",
            "teacher_episodes", "teacher_mean_return",

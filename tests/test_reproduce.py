@@ -98,7 +98,7 @@ def test_paper_presets_carry_table_a1_and_the_spec():
 
 # One row per kind of trainer (temporal phasing and its fixed-step schedule, an off-policy baseline, PPO + RND):
 # the pipeline is the same for every row, and the rows' presets are checked apart without training (below).
-SMOKE_ROWS = ("TP V1", "TP fixed step", "HER+demos", "RND")
+SMOKE_ROWS = ("TP V1", "HER+demos", "RND", "BC then PPO")  # in METHODS' order, as the command lists them
 
 
 def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
@@ -109,12 +109,25 @@ def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
     assert summary["command"].endswith("--rows " + ",".join(SMOKE_ROWS))
     for name, r in summary["methods"].items():
         assert np.isfinite(r["final_score"]) and np.isfinite(r["policy_score"]) and r["policy_score_se"] >= 0
-        assert name in ("PPO",) + BASELINES or np.isfinite(r["rule_distance"]), name  # logged by every TP method
+        assert name in ("PPO", "BC then PPO") + BASELINES or np.isfinite(r["rule_distance"]), name  # every TP method
         assert 0.0 <= r["final_beta"] <= 1.0 and len(r["final_beta_per_seed"]) == 2
     for name in ("HER+demos", "RND"):  # no demonstrator in control: the policy acts on every step
         assert summary["methods"][name]["final_beta"] == 1.0, name
     assert summary["methods"]["TP V1"]["final_beta"] > 0.0  # smoke games all end 0-0: every window passes
-    assert summary["methods"]["TP fixed step"]["final_beta"] > 0.0
+    for name, r in summary["methods"].items():  # issue 38's fields, on every row
+        assert r["assumes"] in ("act-only", "queryable rule", "none"), name
+        assert np.isfinite(r["mean_training_score"]) and r["mean_training_score_se"] >= 0, name
+        assert 0.0 <= r["below_demonstrator_share"] <= 1.0, name
+        way = r["policy_score_on_the_way"]
+        assert 1 <= len(way["env_steps"]) <= 3 and way["env_steps"] == sorted(way["env_steps"]), name
+        assert way["env_steps"][-1] == r["env_steps_per_seed"] and len(way["score_per_seed"][0]) == 2, name
+    assert summary["methods"]["BC then PPO"]["policy_score_on_the_way"]["env_steps"] == [0, 768]  # from the BC clone
+    assert summary["methods"]["BC then PPO"]["assumes"] == "act-only"
+    assert (tmp_path / "runs" / "bc_ppo" / "pretrain.json").is_file()
+    assert np.isfinite(summary["clean_rule_score"]) and summary["clean_rule_score_se"] >= 0
+    table = (tmp_path / "pyflags-temporal-smoke.md").read_text().splitlines()
+    assert len(table) == 2 + len(SMOKE_ROWS) + 2  # grouped by what the rows assume
+    assert [line.split(" | ")[1] for line in table[2:6]] == ["act-only", "act-only", "queryable rule", "none"]
     assert np.isfinite(summary["demonstrator_score"])
     image = np.asarray(imageio.imread(rep.figure))
     assert image.ndim == 3 and image[..., :3].std() > 10  # a drawn figure, not a blank canvas
@@ -135,6 +148,105 @@ def test_every_method_builds_its_config_at_every_scale_and_unknown_rows_exit_2(t
     assert code == 2 and "--rows 'TP V9': allowed at --scale smoke: TP V1, TP V2" in err and "Traceback" not in err
     assert main(["reproduce", "pyflags-temporal", "--scale", "demo", "--out", str(tmp_path), "--rows", "RND"]) == 2
     assert "allowed at --scale demo: TP V1, PPO" in capsys.readouterr().err
+    assert main(["reproduce", "pyflags-temporal", "--scale", "smoke", "--out", str(tmp_path), "--rows", "all,PPO"]) == 2
+    assert "'all' stands alone" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # refused before any directory was made
+
+
+CURRICULUM_PRESETS = {  # each new row's preset against our default TP (temporal_cpu.yaml): exactly these keys
+    "TP act-only": {"temporal.bc_target": "taken", "temporal.imitation_steps": "demo"},
+    "PPO + BC": {"temporal.beta_init": 1.0},
+    "DAgger": {"temporal.beta_init": 1.0, "temporal.pg_coef": 0.0},
+    "TP V1 anneal": {"temporal.imitation_decay": "after_beta_1"},
+    "PPO + BC anneal": {"temporal.beta_init": 1.0, "temporal.imitation_decay": "after_beta_1"},
+    "TP V1 filtered BC": {"temporal.demo_loss": "filtered_bc"},
+    "PPO + filtered BC": {"temporal.beta_init": 1.0, "temporal.demo_loss": "filtered_bc"},
+}
+
+
+def test_the_curriculum_rows_differ_from_our_default_tp_only_in_what_they_name():
+    from jaxphase.reproduce.pyflags_temporal import ASSUMES, CURRICULUM, DEFAULT_ROWS
+
+    tp = load_config(preset("TP V1", "cpu"))
+    for name, change in CURRICULUM_PRESETS.items():
+        assert _diff(tp, load_config(preset(name, "cpu"))) == change, name
+    bc_ppo = load_config(preset("BC then PPO", "cpu"))  # PPO's preset plus recorded demonstrations and BC
+    assert _diff(load_config(preset("PPO", "cpu")), bc_ppo) == {
+        "reward.demo_episodes": 64, "reward.demo_noise": 0.2, "reward.demo_jitter": 0.1, "pretrain.bc_steps": 3000,
+        "pretrain.value_steps": 3000}
+    assert bc_ppo.reward.demo_noise == tp.temporal.demo_noise and bc_ppo.reward.demo_jitter == tp.temporal.demo_jitter
+    assert set(ASSUMES) == set(METHODS) and DEFAULT_ROWS["cpu"] == CURRICULUM
+    assert {m: ASSUMES[m] for m in CURRICULUM if ASSUMES[m] == "none"} == {"PPO": "none", "RND": "none"}
+    assert [m for m in CURRICULUM if ASSUMES[m] == "act-only"] == ["TP act-only", "BC then PPO", "TP V1 appendix"]
+
+
+def test_every_curriculum_row_trains_one_iteration_at_smoke_size_with_finite_losses():
+    import jax
+
+    from jaxphase.driver import make_trainer
+    from jaxphase.reproduce.pyflags_temporal import method_config
+
+    for name in ("TP act-only", "DAgger", "PPO + BC anneal", "PPO + filtered BC"):
+        trainer = make_trainer(method_config(name, "smoke", seeds=1))
+        _, metrics = jax.jit(trainer.iteration)(trainer.init(jax.random.PRNGKey(0)))
+        assert np.isfinite(float(metrics["loss"])) and float(metrics["imitation_loss"]) != 0.0, name
+
+
+def _write_metrics(path, seeds_rows):
+    import csv
+
+    from jaxphase.logs import COLUMNS
+
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        for seed, rows in enumerate(seeds_rows):
+            for i, (episodes, score) in enumerate(rows):
+                w.writerow({"iteration": i + 1, "env_steps": 100 * (i + 1), "seed": seed, "episodes": episodes,
+                            "episode_score": "" if episodes == 0 else score, "beta": 1.0, "loss": 0.0})
+
+
+def test_training_time_columns_from_a_hand_made_metrics_csv(tmp_path):
+    from jaxphase.logs import read_metrics
+    from jaxphase.reproduce.pyflags_temporal import (episode_curves, median_steps, seed_standard_error, share_below,
+                                                     steps_to_level, training_score)
+
+    # seed 0: 30 episodes at -1, then no episode, then 30 at +0.5 and 40 at 0; seed 1: 50 at +0.2, 50 at -0.2
+    _write_metrics(tmp_path / "metrics.csv", [[(30, -1.0), (0, 0.0), (30, 0.5), (40, 0.0)], [(50, 0.2), (50, -0.2)]])
+    curves = episode_curves(read_metrics(tmp_path / "metrics.csv"))
+    scores = [training_score(c) for c in curves]
+    np.testing.assert_allclose(scores, [(-30 + 15) / 100, 0.0])
+    np.testing.assert_allclose(seed_standard_error(scores), abs(scores[0] - scores[1]) / 2)  # two seeds: |d| / 2
+    # windows of 50 episodes: seed 0's first window holds the iterations starting at episodes 0, 30, 30 (mean
+    # (-30 + 15) / 60 < 0), its second the one starting at 60 (mean 0, not below 0); seed 1: +0.2 then -0.2
+    np.testing.assert_allclose([share_below(c, 0.0, window=50) for c in curves], [0.6, 0.5])
+    np.testing.assert_allclose([share_below(c, -0.5, window=50) for c in curves], [0.0, 0.0])
+    way = {"env_steps": [0, 1000, 2000, 3000], "score_per_seed": [[-0.5, -0.1, 0.0], [0.1, -0.2, 0.0],
+                                                                  [0.2, 0.3, -0.1], [0.0, 0.4, -0.3]]}
+    reach = steps_to_level(way, 0.05)
+    assert reach == [1000, 2000, None]
+    assert median_steps(reach) == 2000.0 and median_steps([None, None, 5]) is None and median_steps([1, None]) is None
+
+
+def test_targets_are_differences_against_two_standard_errors_of_the_difference():
+    from jaxphase.reproduce.pyflags_temporal import targets
+
+    row = lambda train, train_se, alone, alone_se: {"mean_training_score": train, "mean_training_score_se": train_se,
+                                                    "policy_score": alone, "policy_score_se": alone_se}
+    summary = {"demonstrator_score": 0.0, "clean_rule_score": 0.1, "clean_rule_score_se": 0.03,
+               "methods": {"TP V1": row(0.05, 0.01, 0.2, 0.04), "PPO + BC": row(0.0, 0.01, 0.05, 0.04),
+                           "TP act-only": row(-0.5, 0.1, -0.01, 0.02)}}
+    t = targets(summary)
+    cur = t["curriculum: TP V1's mean training score >= the demonstrator's and above PPO + BC's"]
+    np.testing.assert_allclose([cur["difference"], cur["se"]], [0.05, np.sqrt(2) * 0.01])
+    assert cur["met"]  # 0.05 > 2 x 0.0141
+    beyond = t["beyond the rule: TP V1's policy alone above the clean rule"]
+    np.testing.assert_allclose([beyond["difference"], beyond["se"]], [0.1, 0.05])
+    assert not beyond["met"]  # 0.1 = 2 x 0.05, not above it
+    np.testing.assert_allclose(beyond["versus PPO + BC"]["difference"], 0.15)
+    assert t["act-only: TP act-only's policy alone within 1 s.e. of the demonstrator or above"]["met"]
+    summary["methods"]["TP V1"]["mean_training_score"] = -0.001  # above PPO + BC by 2 s.e. no more, below the demo
+    assert not targets(summary)[next(iter(t))]["met"]
 
 
 def test_policy_alone_refuses_an_unknown_action_mode_and_the_noise_table_a_non_run(tmp_path, capsys):

@@ -80,7 +80,7 @@ def test_demos_command_writes_a_file_that_training_checks(tmp_path, capsys):
 
 
 # One row per kind of stage: from the warm start (--init-from), from scratch, the chain of stages, an off-policy
-# baseline; BC alone always. Every row's configs are built apart, without training (below).
+# baseline; the two pretrain-only rows always. Every row's configs are built apart, without training (below).
 SMOKE_ROWS = ("RP V1", "PPO", "authors' chain", "SAIL")
 
 
@@ -102,7 +102,7 @@ def test_every_row_builds_its_stage_configs_at_every_scale(task):
     from jaxphase.reproduce.fetch_reward import SCALES, stage_config, warm_start_config
 
     assert set(METHODS) == {"RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO", "authors' chain",
-                            "BC alone", "HER+demos", "SAIL", "RND"}
+                            "BC + DAgger (warm start)", "BC", "HER+demos", "SAIL", "RND"}
     for scale in SCALES:
         assert warm_start_config(task, scale, 3).pretrain.bc_steps > 0
         for m, stages in methods(task).items():
@@ -152,17 +152,27 @@ def test_reproduce_fetch_reward_smoke_writes_its_rows_figure_and_json(tmp_path, 
     rep = reproduce_fetch_reward("pick-and-place", "smoke", seeds=2, out=tmp_path / "runs", results=tmp_path,
                                  show_progress=False, rows=SMOKE_ROWS)
     s = json.loads(rep.json.read_text())
-    assert set(s["methods"]) == set(SMOKE_ROWS) | {"BC alone"} and s["rows_pending"] == []
-    assert list(seen["json"]["methods"]) == ["RP V1", "PPO", "authors' chain", "BC alone"] and seen["figure"]
+    assert set(s["methods"]) == set(SMOKE_ROWS) | {"BC + DAgger (warm start)", "BC"} and s["rows_pending"] == []
+    assert list(seen["json"]["methods"]) == ["RP V1", "PPO", "authors' chain", "BC + DAgger (warm start)", "BC"] and seen["figure"]
     assert seen["json"]["rows_pending"] == ["SAIL"]
     assert {"rows_pending", "wall_s", "train_wall_s", "final_success", "final_episode_success"} <= set(s["definitions"])
     assert seen["json"]["methods"]["PPO"] == s["methods"]["PPO"]
     rows = methods("pick-and-place")
     for m, r in s["methods"].items():
         assert 0.0 <= r["final_success"] <= 1.0 and len(r["final_success_per_seed"]) == 2
-        if m == "BC alone":
+        assert r["assumes"] in ("act-only", "queryable rule", "none") and 0.0 <= r["mean_training_success"] <= 1.0, m
+        if m == "BC + DAgger (warm start)":  # its training success: the clone's play around the DAgger round
             assert r["pretrain"]["bc_steps"] == 20 and len(r["pretrain"]["dagger_step_success"]) == 2
+            assert r["mean_training_success"] == pytest.approx(np.mean(r["pretrain"]["dagger_step_success"]))
+            assert r["assumes"] == "queryable rule"
             continue
+        if m == "BC":  # plain cloning of the same recordings: no DAgger round, act-only
+            assert r["pretrain"]["bc_steps"] == 20 and "dagger_step_success" not in r["pretrain"]
+            assert r["assumes"] == "act-only" and r["overrides"] == [["pretrain.dagger_rounds=0"]]
+            continue
+        curve = np.concatenate([read_metrics(tmp_path / "runs" / st.run / "metrics.csv")["step_success"]
+                                for st in rows[m]])  # 2 seeds, all stages: the mean of every update's success
+        assert r["mean_training_success"] == pytest.approx(np.mean(curve), abs=1e-9), m
         assert r["final_beta"] == 1.0  # smoke: beta reaches 1 within the run; PPO counts as 1
         for st in rows[m]:
             metrics = read_metrics(tmp_path / "runs" / st.run / "metrics.csv")
@@ -183,7 +193,7 @@ def test_reproduce_fetch_reward_smoke_writes_its_rows_figure_and_json(tmp_path, 
     assert 0.25 < s["demonstrator_success"] < 0.5  # the rule player: about 0.36 per step (spec)
     assert 0.0 <= s["idle_success"] < 0.1  # zero actions: only goals that start at the cube
     assert 0.0 <= s["random_success"] < 0.1  # flailing: goals that start at the cube, and lucky pushes
-    assert set(s["rp_v1_beats_by_more_than_the_seed_spread"]) == {"BC alone", "PPO"}  # the others did not train
+    assert set(s["rp_v1_beats_by_more_than_the_seed_spread"]) == {"BC + DAgger (warm start)", "PPO"}  # the others did not train
     assert s["command"].startswith("jaxphase reproduce fetch-reward --env pick-and-place")
     assert s["command"].endswith("--rows " + ",".join(SMOKE_ROWS))
     img = imageio.imread(rep.figure)

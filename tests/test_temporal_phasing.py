@@ -606,3 +606,67 @@ def test_rule_intent_label_is_the_rule_action_with_fire_held_through_the_reload(
     held = (tr["bc_action"][..., 2] == 1) & (tr["rule"][..., 2] == 0)
     fired = tr["rule"][..., 2] == 1
     assert fired.sum() >= 1 and held.sum() > 10 * fired.sum(), (fired.sum(), held.sum())  # ~100 reload steps a shot
+
+
+# --- imitation that steps aside (docs/temporal_phasing.md) ------------------------------------------
+def test_filtered_bc_equals_numpy_and_is_zero_where_the_policys_own_action_had_the_higher_advantage():
+    params, batch = _imitation_batch(np.random.default_rng(21))
+    with jax.enable_x64(True):
+        jp, jb = jax.tree.map(jnp.asarray, (params, batch))
+        loss = lambda p: temporal_loss(p, _apply, jb, 0.3, 0.5, 0.0, jnp.float64(1e-3), True, True,
+                                       demo_loss="filtered_bc", imitation_coef=0.7, imitation_steps="all")
+        _, m = loss(jp)
+        # the imitation term's gradient alone: the full loss minus the same loss without the term
+        plain = lambda p: temporal_loss(p, _apply, jb, 0.3, 0.5, 0.0, jnp.float64(1e-3), True, True)[0]
+        g = jax.grad(lambda p: loss(p)[0] - plain(p))(jp)
+    logp = _numpy_logp(params, batch["bc_action"])
+    rl, raw = 1.0 - batch["demo"], batch["advantage"]
+    keep = 1.0 - rl * (raw > 0)
+    np.testing.assert_allclose(float(m["imitation_loss"]), -0.7 * np.sum(keep * logp) / len(logp), rtol=1e-10)
+    aside = (rl > 0) & (raw > 0)  # the RL policy acted and its action beat the critic: no pull to the label
+    assert aside.sum() > 5 and (~aside).sum() > 5
+    grad = np.abs(np.asarray(g["means"])).sum(-1) + np.abs(np.asarray(g["logits"])).sum(-1)
+    assert np.all(grad[aside] == 0.0) and np.all(grad[~aside] > 0.0)
+
+
+def test_pg_coef_zero_leaves_the_imitation_value_and_entropy_terms_only():
+    params, batch = _imitation_batch(np.random.default_rng(22))
+    with jax.enable_x64(True):
+        jp, jb = jax.tree.map(jnp.asarray, (params, batch))
+        loss, m = temporal_loss(jp, _apply, jb, 0.3, 0.5, 0.01, jnp.float64(1e-3), True, True, demo_loss="bc",
+                                imitation_coef=2.0, imitation_steps="all", pg_coef=0.0)
+    assert abs(float(m["pg_loss"])) > 1e-3  # computed and logged, but not in the loss
+    parts = {k: float(m[k]) for k in ("imitation_loss", "v_loss", "entropy")}
+    np.testing.assert_allclose(float(loss), parts["imitation_loss"] + 0.5 * parts["v_loss"] - 0.01 * parts["entropy"],
+                               rtol=1e-12)
+
+
+def test_imitation_scale_by_hand():
+    from jaxphase.temporal.algorithm import imitation_scale
+
+    t = TemporalConfig(imitation_decay="after_beta_1", imitation_decay_iterations=200, imitation_decay_floor=0.25)
+    got = [float(imitation_scale(jnp.asarray(k), t)) for k in (0, 100, 200, 400)]
+    np.testing.assert_allclose(got, [1.0, 0.625, 0.25, 0.25])
+    assert imitation_scale(jnp.asarray(50), TemporalConfig()) == 1.0  # no decay: the coefficient held
+
+
+def test_the_annealed_coefficient_falls_to_zero_over_its_iterations_at_beta_one_in_a_run():
+    """beta 1 from the start (PPO + BC anneal), decay over 4 iterations: after iteration i the coefficient is
+    2 x (1 - i / 4), so the imitation term is exactly 0 from the fourth iteration on; before the decay starts
+    (beta 0) it is held."""
+    def run(beta_init):
+        raw = {**TINY, "method": "temporal", "env": {**TINY["env"], "horizon": 64},
+               "ppo": {**TINY["ppo"], "total_steps": 192 * 6},
+               "temporal": {"beta_init": beta_init, "window": 10_000, "demo_loss": "bc", "imitation_coef": 2.0,
+                            "bc_target": "rule_intent", "imitation_steps": "all", "imitation_decay": "after_beta_1",
+                            "imitation_decay_iterations": 4},
+               "run": {"chunk_iterations": 6}}
+        trainer = make_train(config_from_dict(raw))
+        _, metrics = jax.jit(trainer.chunk)(trainer.init(jax.random.PRNGKey(0)))
+        return np.asarray(metrics["imitation_scale"]), np.asarray(metrics["imitation_loss"])
+
+    scale, imitation = run(1.0)
+    np.testing.assert_allclose(scale, [0.75, 0.5, 0.25, 0.0, 0.0, 0.0])
+    assert np.all(imitation[:3] > 0) and np.all(imitation[3:] == 0.0)
+    held, _ = run(0.0)  # beta never reaches 1 here (window 10,000 episodes)
+    np.testing.assert_allclose(held, 1.0)

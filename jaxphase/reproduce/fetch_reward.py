@@ -80,7 +80,16 @@ DEFAULT_ROWS = ("RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO", "
 CPU_STEPS = 307_200
 
 
-METHODS = tuple(methods("pick-and-place")) + ("BC alone",)
+# The rows that only pretrain (no RL): the shared warm start's policy (BC then DAgger, which queries the rule in
+# the states the clone visits) and plain BC on the recorded demonstrations (act-only: dagger_rounds 0).
+WARM_ROW, BC_ROW = "BC + DAgger (warm start)", "BC"
+BC_ONLY = "bc-only"  # the plain-BC pretraining's run directory under --out
+METHODS = tuple(methods("pick-and-place")) + (WARM_ROW, BC_ROW)
+# What each row needs of the demonstrator (as jaxphase.reproduce.pyflags_temporal.ASSUMES): the warm rows start
+# from BC + DAgger, which labels the clone's states with the rule; the others use recorded demonstrations only.
+ASSUMES = {"RP V1": "queryable rule", "RP V2": "queryable rule", "PPO (warm start)": "queryable rule",
+           "RP V1 appendix": "act-only", "PPO": "none", "authors' chain": "act-only", "HER+demos": "act-only",
+           "SAIL": "act-only", "RND": "none", WARM_ROW: "queryable rule", BC_ROW: "act-only"}
 # smoke: seconds per method, to check the pipeline (tests use it); not a result.
 SMOKE = ["network.hidden=[16, 16]", "ppo.num_envs=4", "ppo.unroll_length=16", "ppo.num_minibatches=2",
          "ppo.update_epochs=1", "ppo.total_steps=384", "run.chunk_iterations=3", "run.checkpoint_every=2"]
@@ -147,7 +156,7 @@ def select_rows(task: str, rows: tuple[str, ...] | None) -> dict[str, tuple[Stag
     if rows is not None and not rows:
         raise ConfigError(f"--rows: name at least one of {', '.join(all_rows)}, or all")
     wanted = DEFAULT_ROWS if rows is None else tuple(all_rows) if tuple(rows) == ("all",) else rows
-    unknown = sorted(set(wanted) - set(all_rows) - {"BC alone"})
+    unknown = sorted(set(wanted) - set(all_rows) - {WARM_ROW, BC_ROW})
     if unknown:
         raise ConfigError(f"--rows {unknown[0]!r}: allowed {', '.join(METHODS)}, or all")
     return {m: st for m, st in all_rows.items() if m in wanted}
@@ -230,6 +239,12 @@ def random_success(cfg: TrainConfig, episodes: int, seed: int = 12345) -> float:
                           lambda key, size: jax.random.uniform(key, (size,), minval=-1.0, maxval=1.0))
 
 
+def mean_training_success(curves: list[dict]) -> list[float]:
+    """Per seed: the mean per-step success over all of its training updates (a chain's stages joined): the
+    success its training episodes had, the cost of learning."""
+    return [float(np.nanmean(c["success"])) for c in curves]
+
+
 def step_curves(metrics: dict) -> list[dict]:
     """Per seed, ordered by iteration: env steps, per-step success, beta (1 for plain PPO: no phasing)."""
     out = []
@@ -276,7 +291,7 @@ COLOURS = {"RP V1": "C0", "RP V2": "C1", "PPO": "C7", "PPO (warm start)": "C2", 
 
 
 def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, idle: float | None = None,
-           flail: float | None = None, bc: float | None = None) -> Path:
+           flail: float | None = None, bc: float | None = None, bc_only: float | None = None) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -297,7 +312,9 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, id
         ex.plot(steps, ent.mean(0), color=colours.get(m), label=m)
     ax.axhline(demo, color="k", ls="--", lw=1, label=f"rule player ({demo:.3f})")
     if bc is not None:
-        ax.axhline(bc, color="C2", ls="-.", lw=1, label=f"BC alone, the warm start ({bc:.3f})")
+        ax.axhline(bc, color="C2", ls="-.", lw=1, label=f"{WARM_ROW} ({bc:.3f})")
+    if bc_only is not None:
+        ax.axhline(bc_only, color="C4", ls="-.", lw=1, label=f"{BC_ROW}, recorded demonstrations ({bc_only:.3f})")
     if idle is not None:
         ax.axhline(idle, color="k", ls=":", lw=1, label=f"zero actions ({idle:.3f})")
     if flail is not None:
@@ -347,12 +364,14 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                            out: str | Path | None = None, results: str | Path | None = None, resume: bool = False,
                            demo_episodes: int | None = None, show_progress: bool = True,
                            rows: tuple[str, ...] | None = None, steps: int | None = None) -> Reproduction:
-    """The comparison's rows (`rows`: names, ("all",), or None for DEFAULT_ROWS; BC alone and the warm start
-    always), one after the other in this process, the on-policy rows at `steps` env steps per seed (default:
-    CPU_STEPS at CPU scale, the presets' budgets otherwise): the shared warm start (`jaxphase pretrain`), BC
-    alone (the warm start's policy) and the floors, then RP V1, RP V2 and PPO from the warm start (`--init-from`), the appendix-faithful RP V1 and PPO
-    from scratch, the authors' chain of stages and the baselines. The figure and JSON are rewritten after each
-    row (`rows_pending` lists those still to train), so a stopped run keeps what it finished."""
+    """The comparison's rows (`rows`: names, ("all",), or None for DEFAULT_ROWS; the two pretrain-only rows and the
+    warm start always), one after the other in this process, the on-policy rows at `steps` env steps per seed
+    (default: CPU_STEPS at CPU scale, the presets' budgets otherwise): the shared warm start (`jaxphase
+    pretrain`: BC, value pretraining, DAgger) and its policy as the row "BC + DAgger (warm start)", plain BC on
+    the same recorded demonstrations (row "BC", act-only), the floors, then RP V1, RP V2 and PPO from the warm
+    start (`--init-from`), the appendix-faithful RP V1 and PPO from scratch, the authors' chain of stages and
+    the baselines. Every row carries `assumes` and `mean_training_success`. The figure and JSON are rewritten
+    after each row (`rows_pending` lists those still to train), so a stopped run keeps what it finished."""
     from jaxphase.driver import run_pretrain, run_training
 
     if task not in TASKS:
@@ -377,7 +396,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
     configs = {st.run: stage_config(task, st, scale, seeds, steps) for stages in rows.values() for st in stages}
     if not resume:
-        refuse_existing_runs(out, [WARM_START] + list(configs))
+        refuse_existing_runs(out, [WARM_START, BC_ONLY] + list(configs))
     start = time.perf_counter()
     n_jobs = 1 + len(configs)
     job = 1
@@ -389,18 +408,20 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         say(f"[1/{n_jobs}] warm start: behaviour cloning + value pretraining + {warm_cfg.pretrain.dagger_rounds} "
             f"DAgger rounds on {warm_cfg.reward.demo_episodes} demonstration episodes x {seeds} seeds -> {warm_dir}")
         warm = run_pretrain(warm_cfg, warm_dir, show_progress=show_progress)
-    bc_sampled = policy_step_success(warm_dir, eval_episodes, sample=True)
-    bc_mode = policy_step_success(warm_dir, eval_episodes, sample=False)
-    bc_row = {
-        "final_success": float(np.mean(bc_sampled)), "final_success_per_seed": bc_sampled,
-        "seed_spread": float(np.max(bc_sampled) - np.min(bc_sampled)),
-        "mode_success": float(np.mean(bc_mode)), "mode_success_per_seed": bc_mode, "eval_episodes": eval_episodes,
-        "pretrain": {k: v for k, v in warm.items() if not k.endswith("_per_seed") or k.startswith("dagger")},
-        "paper_final_success": None, "train_wall_s": warm.get("wall_s", math.nan),
-        "presets": [str(preset_path(task, "reward_warm", scale).relative_to(CONFIGS.parent))],
-    }
-    say(f"BC alone (the warm start): per-step success {bc_row['final_success']:.3f} sampled, "
+    bc_row = pretrained_row(warm_dir, warm, warm_cfg, eval_episodes, task, scale)
+    bc_sampled = bc_row["final_success_per_seed"]
+    say(f"{WARM_ROW}: per-step success {bc_row['final_success']:.3f} sampled, "
         f"{bc_row['mode_success']:.3f} with the mean action ({eval_episodes} episodes per seed)")
+    bc_dir = out / BC_ONLY
+    bc_cfg = dataclasses.replace(warm_cfg, pretrain=dataclasses.replace(warm_cfg.pretrain, dagger_rounds=0))
+    if resume and (bc_dir / "pretrain.json").is_file() and (bc_dir / "checkpoints").is_dir():
+        bc_only = json.loads((bc_dir / "pretrain.json").read_text())
+    else:
+        say(f"plain BC on the same {bc_cfg.reward.demo_episodes} recorded episodes (no DAgger) -> {bc_dir}")
+        bc_only = run_pretrain(bc_cfg, bc_dir, show_progress=show_progress)
+    plain_row = pretrained_row(bc_dir, bc_only, bc_cfg, eval_episodes, task, scale)
+    say(f"{BC_ROW}: per-step success {plain_row['final_success']:.3f} sampled, {plain_row['mode_success']:.3f} "
+        f"with the mean action")
     v1 = stage_config(task, all_rows["RP V1 appendix"][0], scale, seeds)
     demo = demonstrator_success(v1, demo_episodes)
     say(f"rule player on the same protocol: per-step success {demo['step_success']:.3f} +- "
@@ -412,7 +433,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
 
     def write(done: tuple[str, ...]) -> Reproduction:
         """The figure and JSON of the rows done so far (after each row, so a stopped run keeps them)."""
-        ordered = {**{m: methods_out[m] for m in rows if m in done}, "BC alone": bc_row}
+        ordered = {**{m: methods_out[m] for m in rows if m in done}, WARM_ROW: bc_row, BC_ROW: plain_row}
         summary = {
             "command": f"jaxphase reproduce fetch-reward --env {task} --scale {scale} --seeds {seeds}"
                        + (f" --steps {steps_given}" if steps_given is not None else "")
@@ -425,8 +446,8 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
             "demonstrator_final_success": demo["final_success"], "demonstrator_episodes": demo_episodes,
             "paper_demonstrator_success": PAPER[task]["demonstrator"], "idle_success": idle,
             "random_success": flail, "methods": ordered,
-            "rp_v1_beats_by_more_than_the_seed_spread": spread_check({**per_seed, "BC alone": bc_sampled}, "RP V1",
-                                                                     ("RP V2", "PPO (warm start)", "BC alone", "PPO")),
+            "rp_v1_beats_by_more_than_the_seed_spread": spread_check({**per_seed, WARM_ROW: bc_sampled}, "RP V1",
+                                                                     ("RP V2", "PPO (warm start)", WARM_ROW, "PPO")),
             "wall_s": round(time.perf_counter() - start, 1),
             "train_wall_s": round(sum(r["train_wall_s"] for r in ordered.values()), 1),
             "rows_pending": [m for m in rows if m not in done],
@@ -435,8 +456,16 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
             "definitions": {
                 "final_success": "mean per-step success (share of training steps with the object within 5 cm of the "
                                  "goal) over each seed's last 10% of PPO updates (the chain: of its last stage), then "
-                                 "the mean over seeds; BC alone: the warm start's policy, actions sampled as in "
-                                 "training, eval_episodes episodes per seed",
+                                 "the mean over seeds; the pretrain-only rows (BC + DAgger, the warm start; BC, "
+                                 "plain cloning of the recorded demonstrations): their policy, actions sampled as "
+                                 "in training, eval_episodes episodes per seed",
+                "assumes": "what the row needs of the demonstrator: 'act-only' (recorded demonstrations), "
+                           "'queryable rule' (the rule's action in states the policy visits: DAgger, so every row "
+                           "from the warm start) or 'none'",
+                "mean_training_success": "mean per-step success over all of a seed's training updates (a chain's "
+                                         "stages joined), mean over seeds: the cost of learning; BC + DAgger: the "
+                                         "clone's measured play before each DAgger round and after the last; BC: "
+                                         "its final_success (it plays no episode while it learns)",
                 "seed_spread": "max - min of final_success over seeds",
                 "final_episode_success": "episode success (the object at the goal on an episode's last step) of each "
                                          "seed's last logged iteration, mean over seeds: that iteration's few "
@@ -444,7 +473,8 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                 "rp_v1_beats_by_more_than_the_seed_spread": "per other row: RP V1's worst seed above that row's best",
                 "peak_success": "the highest trailing mean (1/30 of the run) of per-step success, mean over seeds",
                 "wall_s": "this call's wall time (a --resume of finished runs only re-measures the floors)",
-                "train_wall_s": "the rows' training wall time, from their logs (BC alone: the warm start's)",
+                "train_wall_s": "the rows' training wall time, from their logs (the pretrain-only rows: their "
+                                "pretraining's)",
                 "rows_pending": "the rows asked for that have not finished training yet (empty once the call ends); "
                                 "the same command with --resume continues them",
                 "final_beta": "beta at the end of training (1 = the sparse task alone; plain PPO counts as 1)",
@@ -458,7 +488,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         stem = f"fetch-reward-{task}" + ("-smoke" if scale == "smoke" else "")
         title = f"Fetch{'PickAndPlace' if task == 'pick-and-place' else 'Slide'} reward phasing, {scale} scale"
         fig = figure(curves, demo["step_success"], results / f"{stem}.png", title, idle, flail,
-                     bc=bc_row["final_success"])
+                     bc=bc_row["final_success"], bc_only=plain_row["final_success"])
         path = results / f"{stem}.json"
         path.write_text(json.dumps(summary, indent=1))
         return Reproduction(summary, fig, path)
@@ -484,8 +514,11 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         last = stage_curves[-1]  # the final window: the last stage's last 10%
         finals = [final_window(c) for c in last]
         per_seed[m] = finals
+        training = mean_training_success(curves[m])
         methods_out[m] = {
+            "assumes": ASSUMES[m],
             "final_success": float(np.mean(finals)), "final_success_per_seed": finals,
+            "mean_training_success": float(np.mean(training)), "mean_training_success_per_seed": training,
             "seed_spread": float(np.max(finals) - np.min(finals)),
             "final_episode_success": result.final_success,
             "final_beta": float(np.mean([c["beta"][-1] for c in last])),
@@ -510,20 +543,41 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
     return rep or write(done=())
 
 
+def pretrained_row(run: Path, pretrain: dict, cfg: TrainConfig, eval_episodes: int, task: str, scale: str) -> dict:
+    """A row for a policy that only pretrained (no RL): its sampled and mean-action success, and the cost of
+    learning as `mean_training_success` defines it."""
+    sampled = policy_step_success(run, eval_episodes, sample=True)
+    mode = policy_step_success(run, eval_episodes, sample=False)
+    rounds = pretrain.get("dagger_step_success")
+    training = float(np.mean(rounds)) if rounds else float(np.mean(sampled))
+    return {
+        "assumes": ASSUMES[WARM_ROW if cfg.pretrain.dagger_rounds else BC_ROW],
+        "final_success": float(np.mean(sampled)), "final_success_per_seed": sampled,
+        "seed_spread": float(np.max(sampled) - np.min(sampled)),
+        "mean_training_success": training,
+        "mode_success": float(np.mean(mode)), "mode_success_per_seed": mode, "eval_episodes": eval_episodes,
+        "pretrain": {k: v for k, v in pretrain.items() if not k.endswith("_per_seed") or k.startswith("dagger")},
+        "paper_final_success": None, "train_wall_s": pretrain.get("wall_s", math.nan),
+        "presets": [str(preset_path(task, "reward_warm", scale).relative_to(CONFIGS.parent))],
+        "overrides": [[] if cfg.pretrain.dagger_rounds else ["pretrain.dagger_rounds=0"]],
+    }
+
+
 def format_summary(summary: dict) -> str:
-    lines = [f"{'method':<18} {'final success':>14} {'per seed':>16} {'peak':>7} {'final beta':>11} {'paper':>7} "
-             f"{'train s':>8}"]
+    lines = [f"{'method':<24} {'assumes':<15} {'final success':>14} {'per seed':>16} {'mean train':>11} {'peak':>7} "
+             f"{'final beta':>11} {'paper':>7} {'train s':>8}"]
     for m, r in summary["methods"].items():
         paper = f"{r['paper_final_success']:.3f}" if r.get("paper_final_success") is not None else "-"
         seeds = ", ".join(f"{x:.3f}" for x in r["final_success_per_seed"])
         peak = f"{r['peak_success']:.3f}" if "peak_success" in r else "-"
         beta = f"{r['final_beta']:.2f}" if "final_beta" in r else "-"
-        lines.append(f"{m:<18} {r['final_success']:>14.3f} {seeds:>16} {peak:>7} {beta:>11} {paper:>7} "
-                     f"{r['train_wall_s']:>8.0f}")
-    lines.append(f"{'rule player':<18} {summary['demonstrator_success']:>14.3f} {'':>16} {'':>7} {'':>11} "
+        train = f"{r['mean_training_success']:.3f}" if "mean_training_success" in r else "-"
+        lines.append(f"{m:<24} {r.get('assumes', '-'):<15} {r['final_success']:>14.3f} {seeds:>16} {train:>11} "
+                     f"{peak:>7} {beta:>11} {paper:>7} {r['train_wall_s']:>8.0f}")
+    lines.append(f"{'rule player':<40} {summary['demonstrator_success']:>14.3f} {'':>16} {'':>11} {'':>7} {'':>11} "
                  f"{summary['paper_demonstrator_success']:>7.3f}")
-    lines.append(f"{'zero actions':<18} {summary['idle_success']:>14.3f}")
-    lines.append(f"{'random actions':<18} {summary['random_success']:>14.3f}")
+    lines.append(f"{'zero actions':<40} {summary['idle_success']:>14.3f}")
+    lines.append(f"{'random actions':<40} {summary['random_success']:>14.3f}")
     checks = summary.get("rp_v1_beats_by_more_than_the_seed_spread", {})
     if checks:
         lines.append("RP V1 above, by more than the seed spread: " +

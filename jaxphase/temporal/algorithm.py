@@ -27,6 +27,18 @@ from jaxphase.temporal.mixing import rl_control
 class TemporalState:
     phase: phase.PhaseState
     control: jax.Array  # (num_envs,) bool: the RL policy acted at the last step
+    # () int32 iterations ended at beta = 1 (temporal.imitation_decay "after_beta_1" only: None otherwise, so
+    # the state, and the checkpoints of runs without the decay, keep their structure)
+    full_iterations: jax.Array | None = None
+
+
+def imitation_scale(full_iterations: jax.Array | None, t) -> jax.Array | float:
+    """The factor on imitation_coef: 1, or with `imitation_decay: after_beta_1` linear from 1 to
+    imitation_decay_floor over the first imitation_decay_iterations iterations at beta = 1."""
+    if t.imitation_decay == "none" or full_iterations is None:
+        return 1.0
+    progress = full_iterations.astype(jnp.float32) / t.imitation_decay_iterations
+    return jnp.maximum(t.imitation_decay_floor, 1.0 - progress * (1.0 - t.imitation_decay_floor))
 
 
 def log_half_width(spec: ActionSpec) -> float:
@@ -45,7 +57,8 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
     half_width = tuple(0.5 * (h - l) for l, h in zip(spec.low, spec.high))
 
     def init_schedule(key: jax.Array) -> TemporalState:
-        return TemporalState(phase.init_phase(t, p.num_envs), jnp.zeros((p.num_envs,), bool))
+        full = jnp.zeros((), jnp.int32) if t.imitation_decay != "none" else None
+        return TemporalState(phase.init_phase(t, p.num_envs), jnp.zeros((p.num_envs,), bool), full)
 
     def behaviour(model, env_state, schedule: TemporalState, key):
         means, log_std, logits = policy_fn(model, env_state.obs)
@@ -76,7 +89,8 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
         value, metrics = temporal_loss(params, net, mb, p.clip_eps, p.vf_coef, p.ent_coef, schedule.phase.w_r,
                                        t.importance_sampling, p.normalize_advantage,
                                        LOG_Z_SIGN[t.log_z], z_form=t.z_form, demo_loss=t.demo_loss,
-                                       imitation_coef=t.imitation_coef, beta=phase.beta(schedule.phase, t),
+                                       imitation_coef=t.imitation_coef * imitation_scale(schedule.full_iterations, t),
+                                       beta=phase.beta(schedule.phase, t), pg_coef=t.pg_coef,
                                        awr_temperature=t.awr_temperature, awr_max_weight=t.awr_max_weight,
                                        imitation_log_std=t.imitation_log_std,
                                        imitation_steps=t.imitation_steps, half_width=half_width)
@@ -92,7 +106,11 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
         # beta after this rollout's episodes (the next rollout's); rl_fraction is the share this one used.
         metrics = {"beta": phase.beta(new, t), "w_r": new.w_r, "window_score": new.window_score,
                    "phase_episodes": new.episodes.astype(jnp.float32)}
-        return schedule.replace(phase=new), metrics
+        full = schedule.full_iterations
+        if full is not None:  # counts this iteration when it ends at beta 1: its SGD already sees the decay
+            full = full + (phase.beta(new, t) >= 1.0).astype(jnp.int32)
+            metrics["imitation_scale"] = jnp.asarray(imitation_scale(full, t), jnp.float32)
+        return schedule.replace(phase=new, full_iterations=full), metrics
 
     data_keys = ("demo", "rule") + (("bc_action",) if t.bc_target != "taken" else ())
     return Algorithm(init_schedule=init_schedule, behaviour=behaviour, loss=loss, update_schedule=update_schedule,

@@ -42,8 +42,10 @@ def temporal_loss(params, apply_fn, batch, clip_eps: float, vf_coef: float, ent_
                   z_form: str = "appendix", demo_loss: str = "is", imitation_coef: float = 0.0,
                   beta: jax.Array | float = 0.0, awr_temperature: float = 1.0, awr_max_weight: float = 20.0,
                   imitation_log_std: str = "learned", imitation_steps: str = "demo",
-                  half_width: tuple[float, ...] | None = None):
+                  half_width: tuple[float, ...] | None = None, pg_coef: float = 1.0):
     """Loss on one minibatch (obs, action, log_prob = log q, demo, advantage, target); returns (loss, metrics).
+    `pg_coef` scales L_RL + L_IS (0: the policy learns from the imitation term alone, DAgger); `imitation_coef`
+    may be a traced scalar (the annealed coefficient).
 
     log_z_sign: -1 (default) adds - w_r log Z to the loss (guided policy search), +1 the spec's literal form.
     With batch["rule"] (the rule player's action, stored space) and `half_width` (the continuous dims' half
@@ -79,13 +81,13 @@ def temporal_loss(params, apply_fn, batch, clip_eps: float, vf_coef: float, ent_
         logp_target = distributions.log_prob(target, means, spread, logits)
         covered = demo if imitation_steps == "demo" else jnp.ones_like(demo)
         imitation = imitation_coef * imitation_loss(demo_loss, logp_target, adv, covered, beta, awr_temperature,
-                                                    awr_max_weight)
+                                                    awr_max_weight, raw_adv=batch["advantage"], acted=rl)
     else:
         imitation = jnp.zeros((), logp.dtype)
 
     v_loss = 0.5 * jnp.mean((value - batch["target"]) ** 2)
     ent = jnp.mean(distributions.entropy(means, log_std, logits))
-    loss = rl_loss + is_loss + imitation + vf_coef * v_loss - ent_coef * ent
+    loss = pg_coef * (rl_loss + is_loss) + imitation + vf_coef * v_loss - ent_coef * ent
     rl_kl = jnp.sum(rl * ((ratio - 1.0) - log_ratio)) / jnp.maximum(n_rl, 1.0)
     n_demo = demo.sum()  # demo_log_rho: how well pi imitates; NaN (skipped in the mean) without demo steps
     demo_log_rho = jnp.where(n_demo > 0, jnp.sum(demo * log_ratio) / jnp.maximum(n_demo, 1.0), jnp.nan)
