@@ -186,7 +186,9 @@ def test_every_curriculum_row_trains_one_iteration_at_smoke_size_with_finite_los
     from jaxphase.driver import make_trainer
     from jaxphase.reproduce.pyflags_temporal import method_config
 
-    for name in ("TP act-only", "DAgger", "PPO + BC anneal", "PPO + filtered BC"):
+    # BC then PPO trains in the smoke reproduction above (its pretrain path); these seven here
+    for name in ("TP act-only", "PPO + BC", "DAgger", "TP V1 anneal", "PPO + BC anneal", "TP V1 filtered BC",
+                 "PPO + filtered BC"):
         trainer = make_trainer(method_config(name, "smoke", seeds=1))
         _, metrics = jax.jit(trainer.iteration)(trainer.init(jax.random.PRNGKey(0)))
         assert np.isfinite(float(metrics["loss"])) and float(metrics["imitation_loss"]) != 0.0, name
