@@ -171,7 +171,8 @@ class TemporalConfig:
     demo_loss: the objective on demonstrator steps: "is" (the appendix's IS term alone) or the IS term plus
     an imitation term of weight imitation_coef on `bc_target` actions: "sil" (log-likelihood where A > 0),
     "awr" (weighted by min(exp(A / awr_temperature), awr_max_weight)), "dapg" (weight 1 - beta), "bc" (weight
-    1), each over the demonstrator's steps; bc_target "taken" (the noisy demonstrator's action), "rule" (the
+    1), each over the demonstrator's steps, "filtered_bc" (weight 0 on the RL policy's own steps whose action had
+    a positive advantage; needs imitation_steps "all"); bc_target "taken" (the noisy demonstrator's action), "rule" (the
     clean rule action) or "rule_intent" (that action with fire = 1 also while the gun reloads, where the game
     ignores fire: the same play without the one-step fire spike); imitation_log_std "fixed" keeps the term off
     the log-std; imitation_steps "all" applies it to the RL policy's steps too, labelled with the rule action
@@ -671,6 +672,12 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
         raise ConfigError("temporal.pg_coef=0 leaves the policy no loss: it needs an imitation term (temporal.demo_loss "
                           f"bc, dapg, sil, awr or filtered_bc with temporal.imitation_coef > 0), got demo_loss="
                           f"{t.demo_loss!r}, imitation_coef={t.imitation_coef}")
+    if t.demo_loss == "filtered_bc" and t.imitation_steps != "all":
+        raise ConfigError("temporal.demo_loss='filtered_bc' filters the label on the RL policy's own steps: it needs "
+                          f"temporal.imitation_steps 'all' (on 'demo' it is plain bc), got {t.imitation_steps!r}")
+    if t.pg_coef == 0.0 and t.imitation_steps != "all":
+        raise ConfigError("temporal.pg_coef=0 (DAgger alone) needs temporal.imitation_steps 'all': once the policy "
+                          f"acts alone no demonstrator step is left to imitate, got {t.imitation_steps!r}")
     if t.demo_loss == "filtered_bc" and t.bc_target == "taken":
         raise ConfigError("temporal.demo_loss='filtered_bc' filters a rule label by the policy's own advantage: it "
                           f"needs temporal.bc_target 'rule' or 'rule_intent', got {t.bc_target!r}")

@@ -179,8 +179,10 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
 
 
 def _identity(cfg: TrainConfig) -> TrainConfig:
-    """What must match for a run to resume: everything but how it is laid out over devices."""
-    return dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, devices=0, seed_batching="vmap"))
+    """What must match for a run to resume: everything but how it is laid out over devices and how many
+    checkpoints it keeps."""
+    return dataclasses.replace(cfg, run=dataclasses.replace(cfg.run, devices=0, seed_batching="vmap",
+                                                            keep_checkpoints=0))
 
 
 def _save(ckpts: Checkpoints, step: int, state, primary: bool) -> None:

@@ -148,9 +148,10 @@ def test_every_method_builds_its_config_at_every_scale_and_unknown_rows_exit_2(t
     assert code == 2 and "--rows 'TP V9': allowed at --scale smoke: TP V1, TP V2" in err and "Traceback" not in err
     assert main(["reproduce", "pyflags-temporal", "--scale", "demo", "--out", str(tmp_path), "--rows", "RND"]) == 2
     assert "allowed at --scale demo: TP V1, PPO" in capsys.readouterr().err
-    assert main(["reproduce", "pyflags-temporal", "--scale", "smoke", "--out", str(tmp_path), "--rows", "all,PPO"]) == 2
+    fresh = tmp_path / "fresh"
+    assert main(["reproduce", "pyflags-temporal", "--scale", "smoke", "--out", str(fresh), "--rows", "all,PPO"]) == 2
     assert "'all' stands alone" in capsys.readouterr().err
-    assert not any(tmp_path.iterdir())  # refused before any directory was made
+    assert not fresh.exists()  # refused before any directory was made
 
 
 CURRICULUM_PRESETS = {  # each new row's preset against our default TP (temporal_cpu.yaml): exactly these keys
@@ -165,7 +166,7 @@ CURRICULUM_PRESETS = {  # each new row's preset against our default TP (temporal
 
 
 def test_the_curriculum_rows_differ_from_our_default_tp_only_in_what_they_name():
-    from jaxphase.reproduce.pyflags_temporal import ASSUMES, CURRICULUM, DEFAULT_ROWS
+    from jaxphase.reproduce.pyflags_temporal import ASSUMES, CURRICULUM, DEFAULT_ROWS, assumes, method_config
 
     tp = load_config(preset("TP V1", "cpu"))
     for name, change in CURRICULUM_PRESETS.items():
@@ -176,6 +177,9 @@ def test_the_curriculum_rows_differ_from_our_default_tp_only_in_what_they_name()
         "pretrain.value_steps": 3000}
     assert bc_ppo.reward.demo_noise == tp.temporal.demo_noise and bc_ppo.reward.demo_jitter == tp.temporal.demo_jitter
     assert set(ASSUMES) == set(METHODS) and DEFAULT_ROWS["cpu"] == CURRICULUM
+    for name in METHODS:  # the label read from each CPU preset is the table's
+        assert assumes(method_config(name, "cpu", 1)) == ASSUMES[name], name
+    assert assumes(method_config("TP V1", "paper", 1)) == "act-only"  # the appendix's TP: no rule label
     assert {m: ASSUMES[m] for m in CURRICULUM if ASSUMES[m] == "none"} == {"PPO": "none", "RND": "none"}
     assert [m for m in CURRICULUM if ASSUMES[m] == "act-only"] == ["TP act-only", "BC then PPO", "TP V1 appendix"]
 
@@ -236,19 +240,25 @@ def test_targets_are_differences_against_two_standard_errors_of_the_difference()
     row = lambda train, train_se, alone, alone_se: {"mean_training_score": train, "mean_training_score_se": train_se,
                                                     "policy_score": alone, "policy_score_se": alone_se}
     summary = {"demonstrator_score": 0.0, "clean_rule_score": 0.1, "clean_rule_score_se": 0.03,
-               "methods": {"TP V1": row(0.05, 0.01, 0.2, 0.04), "PPO + BC": row(0.0, 0.01, 0.05, 0.04),
+               "methods": {"TP V1": row(0.05, 0.01, 0.19, 0.04), "PPO + BC": row(0.0, 0.01, 0.05, 0.04),
                            "TP act-only": row(-0.5, 0.1, -0.01, 0.02)}}
     t = targets(summary)
     cur = t["curriculum: TP V1's mean training score >= the demonstrator's and above PPO + BC's"]
     np.testing.assert_allclose([cur["difference"], cur["se"]], [0.05, np.sqrt(2) * 0.01])
     assert cur["met"]  # 0.05 > 2 x 0.0141
     beyond = t["beyond the rule: TP V1's policy alone above the clean rule"]
-    np.testing.assert_allclose([beyond["difference"], beyond["se"]], [0.1, 0.05])
-    assert not beyond["met"]  # 0.1 = 2 x 0.05, not above it
-    np.testing.assert_allclose(beyond["versus PPO + BC"]["difference"], 0.15)
+    np.testing.assert_allclose([beyond["difference"], beyond["se"]], [0.09, 0.05])
+    assert not beyond["met"]  # 0.09 < 2 x 0.05
+    np.testing.assert_allclose(beyond["versus PPO + BC"]["difference"], 0.14)
+    assert beyond["versus PPO + BC"]["met"]  # 0.14 > 2 x sqrt(2) x 0.04
     assert t["act-only: TP act-only's policy alone within 1 s.e. of the demonstrator or above"]["met"]
-    summary["methods"]["TP V1"]["mean_training_score"] = -0.001  # above PPO + BC by 2 s.e. no more, below the demo
-    assert not targets(summary)[next(iter(t))]["met"]
+    curriculum = next(iter(t))
+    summary["methods"]["PPO + BC"]["mean_training_score"] = -0.1  # far above PPO + BC, but below the demonstrator
+    summary["methods"]["TP V1"]["mean_training_score"] = -0.001
+    assert not targets(summary)[curriculum]["met"]
+    summary["methods"]["TP V1"]["policy_score_seed_se"] = 0.1  # the seeds' spread, when larger, is the s.e.
+    np.testing.assert_allclose(targets(summary)["beyond the rule: TP V1's policy alone above the clean rule"]["se"],
+                               np.hypot(0.1, 0.03))
 
 
 def test_policy_alone_refuses_an_unknown_action_mode_and_the_noise_table_a_non_run(tmp_path, capsys):

@@ -398,8 +398,8 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
     if not resume:
         refuse_existing_runs(out, [WARM_START, BC_ONLY] + list(configs))
     start = time.perf_counter()
-    n_jobs = 1 + len(configs)
-    job = 1
+    n_jobs = 2 + len(configs)  # the warm start, plain BC, then the rows' stages
+    job = 2
     warm_dir = out / WARM_START
     if resume and (warm_dir / "pretrain.json").is_file() and (warm_dir / "checkpoints").is_dir():
         warm = json.loads((warm_dir / "pretrain.json").read_text())
@@ -417,7 +417,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
     if resume and (bc_dir / "pretrain.json").is_file() and (bc_dir / "checkpoints").is_dir():
         bc_only = json.loads((bc_dir / "pretrain.json").read_text())
     else:
-        say(f"plain BC on the same {bc_cfg.reward.demo_episodes} recorded episodes (no DAgger) -> {bc_dir}")
+        say(f"[2/{n_jobs}] plain BC on the same {bc_cfg.reward.demo_episodes} recorded episodes (no DAgger) -> {bc_dir}")
         bc_only = run_pretrain(bc_cfg, bc_dir, show_progress=show_progress)
     plain_row = pretrained_row(bc_dir, bc_only, bc_cfg, eval_episodes, task, scale)
     say(f"{BC_ROW}: per-step success {plain_row['final_success']:.3f} sampled, {plain_row['mode_success']:.3f} "
@@ -548,13 +548,13 @@ def pretrained_row(run: Path, pretrain: dict, cfg: TrainConfig, eval_episodes: i
     learning as `mean_training_success` defines it."""
     sampled = policy_step_success(run, eval_episodes, sample=True)
     mode = policy_step_success(run, eval_episodes, sample=False)
-    rounds = pretrain.get("dagger_step_success")
-    training = float(np.mean(rounds)) if rounds else float(np.mean(sampled))
+    rounds = pretrain.get("dagger_step_success_per_seed")  # per seed: the clone's play before each round, and after
+    training = [float(np.mean(r)) for r in rounds] if rounds else list(sampled)
     return {
         "assumes": ASSUMES[WARM_ROW if cfg.pretrain.dagger_rounds else BC_ROW],
         "final_success": float(np.mean(sampled)), "final_success_per_seed": sampled,
         "seed_spread": float(np.max(sampled) - np.min(sampled)),
-        "mean_training_success": training,
+        "mean_training_success": float(np.mean(training)), "mean_training_success_per_seed": training,
         "mode_success": float(np.mean(mode)), "mode_success_per_seed": mode, "eval_episodes": eval_episodes,
         "pretrain": {k: v for k, v in pretrain.items() if not k.endswith("_per_seed") or k.startswith("dagger")},
         "paper_final_success": None, "train_wall_s": pretrain.get("wall_s", math.nan),

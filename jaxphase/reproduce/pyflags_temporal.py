@@ -1,7 +1,8 @@
 """`jaxphase reproduce pyflags-temporal`: what the curriculum adds, and Figures A.2 and A.3 of the paper.
 
-By default (CPU scale) it trains the rows grouped by what they assume of the demonstrator (`ASSUMES`: act-only,
-queryable rule, none), each TP row beside PPO with the same imitation term (`COMPARISON`); `--rows all` adds
+By default (CPU scale) it trains the rows of `CURRICULUM`, labelled by what they assume of the demonstrator
+(`assumes`: act-only, queryable rule, none; the table groups them so), each TP row beside PPO with the same
+imitation term (`COMPARISON`); `--rows all` adds
 the paper's variants V2, V3, the authors'-code V1, V1 without IS, V1 with the fixed-step schedule and the
 baselines HER+demos and SAIL. Each row is a preset in configs/pyflags/, seeds as one vmap, through the same
 driver as `jaxphase train`, so every run has its logs and checkpoints and `--resume` continues an interrupted
@@ -111,8 +112,26 @@ def method_config(method: str, scale: str, seeds: int) -> TrainConfig:
     overrides = [f"run.seeds={seeds}"] + {"smoke": SMOKE, "demo": DEMO}.get(scale, [])
     if scale == "smoke" and method == "BC then PPO":
         overrides += SMOKE_PRETRAIN
-    # every checkpoint kept: the policy alone is measured at points on the way (`policy_scores_over_training`)
-    return load_config(preset(method, scale), overrides + ["run.keep_checkpoints=1000"])
+    if scale != "paper" and method not in OFFPOLICY:
+        # every checkpoint kept (a few MB each here): the policy alone is measured at points on the way
+        # (`policy_scores_over_training`). Not for the off-policy rows, whose state holds the replay (163 MB a
+        # seed), nor at paper scale (1,465 checkpoints a run): there only the last few are kept and measured.
+        overrides = overrides + ["run.keep_checkpoints=1000"]
+    return load_config(preset(method, scale), overrides)
+
+
+def assumes(cfg: TrainConfig) -> str:
+    """What a row's config needs of the demonstrator: a rule label on states the policy visits (an imitation
+    term toward the rule, or DAgger), only its actions (demonstrator steps, recorded demonstrations), or
+    nothing. The CPU presets' labels are `ASSUMES` (tested equal)."""
+    if cfg.method == "temporal":
+        t = cfg.temporal
+        return QUERYABLE if t.demo_loss != "is" and (t.bc_target != "taken" or t.imitation_steps == "all") else ACT_ONLY
+    if cfg.pretrain.dagger_rounds > 0:
+        return QUERYABLE
+    if cfg.method in ("her_demos", "sail") or cfg.pretrain.enabled:
+        return ACT_ONLY
+    return NONE
 
 
 # --- measuring ------------------------------------------------------------------------------------------
@@ -463,7 +482,7 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
     curves, methods = {}, {}
     for i, (m, cfg) in enumerate(configs.items()):
         run = out / METHODS[m]
-        say(f"[{i + 1}/{len(configs)}] {m} ({ASSUMES[m]}): {preset(m, scale).name}, "
+        say(f"[{i + 1}/{len(configs)}] {m} ({assumes(cfg)}): {preset(m, scale).name}, "
             f"{cfg.iterations * cfg.steps_per_iteration:,} steps x {seeds} seeds -> {run}")
         t0 = time.perf_counter()
         resuming = resume and (run / "checkpoints").is_dir()
@@ -481,7 +500,7 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
         below = [share_below(c, demo_mean, protocol.temporal.window) for c in curves[m]]
         imitation = {k: tail_mean(metrics, k) for k in ("demo_log_rho", "rule_distance", "fire_gap", "entropy")}
         methods[m] = {
-            "assumes": ASSUMES[m],
+            "assumes": assumes(cfg),
             "final_score": float(np.nanmean(finals)), "final_score_per_seed": finals,
             "final_beta": float(np.mean(betas)), "final_beta_per_seed": betas,
             "seeds_at_beta_1": int(sum(b >= 1.0 for b in betas)),
@@ -590,8 +609,11 @@ DEFINITIONS = {
     "demonstrator_score": "the eps-noisy rule player as blue on the same protocol",
     "clean_rule_score": "the rule player without noise as blue on the same protocol",
     "targets": "issue 38's targets, each with its numbers: a difference and the standard error of the "
-               "difference sqrt(se_a^2 + se_b^2); 'met' when the difference exceeds 2 of them (act-only: the "
-               "policy within 1 of its standard errors of the demonstrator, or above)",
+               "difference sqrt(se_a^2 + se_b^2), a policy score's s.e. being the larger of policy_score_se "
+               "(episodes) and policy_score_seed_se (seeds); 'met' when the difference exceeds 2 of them. The "
+               "curriculum target also needs TP V1's mean training score >= demonstrator_score; a 'beyond the "
+               "rule' target also needs the row above its PPO comparison row (the nested 'versus' entry); "
+               "act-only: the policy within 1 s.e. of the demonstrator, or above",
 }
 
 
@@ -599,6 +621,11 @@ def _difference(a: float, se_a: float, b: float, se_b: float, k: float = 2.0) ->
     se = math.sqrt(se_a ** 2 + se_b ** 2)
     diff = a - b
     return {"difference": diff, "se": se, "met": bool(np.isfinite(diff) and diff > k * se)}
+
+
+def _policy_se(row: dict) -> float:
+    """A row's policy score s.e. for comparing methods: the larger of the episodes' and the seeds' (training)."""
+    return float(np.nanmax([row["policy_score_se"], row.get("policy_score_seed_se", math.nan)]))
 
 
 def targets(summary: dict) -> dict:
@@ -615,16 +642,16 @@ def targets(summary: dict) -> dict:
         if tp_name not in rows:
             continue
         tp = rows[tp_name]
-        beyond = _difference(tp["policy_score"], tp["policy_score_se"], rule, summary["clean_rule_score_se"])
+        beyond = _difference(tp["policy_score"], _policy_se(tp), rule, summary["clean_rule_score_se"])
         if ppo_name in rows:
             ppo = rows[ppo_name]
-            versus = _difference(tp["policy_score"], tp["policy_score_se"], ppo["policy_score"], ppo["policy_score_se"])
+            versus = _difference(tp["policy_score"], _policy_se(tp), ppo["policy_score"], _policy_se(ppo))
             beyond = {**beyond, f"versus {ppo_name}": versus, "met": bool(beyond["met"] and versus["met"])}
         out[f"beyond the rule: {tp_name}'s policy alone above the clean rule"] = beyond
     if "TP act-only" in rows:
         tp = rows["TP act-only"]
         diff = tp["policy_score"] - demo
-        se = tp["policy_score_se"]
+        se = _policy_se(tp)
         out["act-only: TP act-only's policy alone within 1 s.e. of the demonstrator or above"] = {
             "difference": diff, "se": se, "met": bool(np.isfinite(diff) and diff >= -se)}
     return out
