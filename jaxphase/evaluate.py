@@ -134,19 +134,21 @@ def game_score(env, act, horizon: int, key: jax.Array) -> jax.Array:
 def demonstrator_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tuple[float, float]:
     """Mean and standard error of the game score of the eps-noisy rule player (the demonstrator) as blue,
     over `episodes` episodes of the training protocol (same env, horizon, opponent and noise)."""
-    env, _ = make_env(cfg.env)
     t = cfg.temporal
-    act = lambda s, k: env.demonstrator(s, k, t.demo_noise, t.demo_jitter)[0]
-    keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
-    scores = np.asarray(jax.jit(jax.vmap(lambda k: game_score(env, act, cfg.env.horizon, k)))(keys))
-    return float(scores.mean()), float(scores.std(ddof=1) / math.sqrt(episodes))
+    return _player_score(cfg, lambda env: lambda s, k: env.demonstrator(s, k, t.demo_noise, t.demo_jitter)[0],
+                         episodes, seed)
 
 
 def rule_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tuple[float, float]:
     """Mean and standard error of the game score of the clean rule player (no noise) as blue on the training
     protocol: the level a policy must pass to do better than the rule it learned from."""
+    return _player_score(cfg, lambda env: lambda s, _: env.rule_action(s), episodes, seed)
+
+
+def _player_score(cfg: TrainConfig, player, episodes: int, seed: int) -> tuple[float, float]:
+    """Mean and standard error of the game score of `player(env)` (a jittable act(state, key)) as blue."""
     env, _ = make_env(cfg.env)
+    act = player(env)
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
-    play = lambda k: game_score(env, lambda s, _: env.rule_action(s), cfg.env.horizon, k)
-    scores = np.asarray(jax.jit(jax.vmap(play))(keys))
+    scores = np.asarray(jax.jit(jax.vmap(lambda k: game_score(env, act, cfg.env.horizon, k)))(keys))
     return float(scores.mean()), float(scores.std(ddof=1) / math.sqrt(episodes))

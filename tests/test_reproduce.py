@@ -166,7 +166,7 @@ CURRICULUM_PRESETS = {  # each new row's preset against our default TP (temporal
 
 
 def test_the_curriculum_rows_differ_from_our_default_tp_only_in_what_they_name():
-    from jaxphase.reproduce.pyflags_temporal import ASSUMES, CURRICULUM, DEFAULT_ROWS, assumes, method_config
+    from jaxphase.reproduce.pyflags_temporal import CURRICULUM, DEFAULT_ROWS, assumes, method_config
 
     tp = load_config(preset("TP V1", "cpu"))
     for name, change in CURRICULUM_PRESETS.items():
@@ -176,12 +176,14 @@ def test_the_curriculum_rows_differ_from_our_default_tp_only_in_what_they_name()
         "reward.demo_episodes": 64, "reward.demo_noise": 0.2, "reward.demo_jitter": 0.1, "pretrain.bc_steps": 3000,
         "pretrain.value_steps": 3000}
     assert bc_ppo.reward.demo_noise == tp.temporal.demo_noise and bc_ppo.reward.demo_jitter == tp.temporal.demo_jitter
-    assert set(ASSUMES) == set(METHODS) and DEFAULT_ROWS["cpu"] == CURRICULUM
-    for name in METHODS:  # the label read from each CPU preset is the table's
-        assert assumes(method_config(name, "cpu", 1)) == ASSUMES[name], name
+    assert DEFAULT_ROWS["cpu"] == CURRICULUM
+    queryable = {"TP V1", "TP V2", "TP V3", "PPO + BC", "DAgger", "TP V1 anneal", "PPO + BC anneal",
+                 "TP V1 filtered BC", "PPO + filtered BC"}
+    labels = {name: assumes(method_config(name, "cpu", 1)) for name in METHODS}
+    assert {m for m, a in labels.items() if a == "queryable rule"} == queryable
+    assert {m for m, a in labels.items() if a == "none"} == {"PPO", "RND"}
     assert assumes(method_config("TP V1", "paper", 1)) == "act-only"  # the appendix's TP: no rule label
-    assert {m: ASSUMES[m] for m in CURRICULUM if ASSUMES[m] == "none"} == {"PPO": "none", "RND": "none"}
-    assert [m for m in CURRICULUM if ASSUMES[m] == "act-only"] == ["TP act-only", "BC then PPO", "TP V1 appendix"]
+    assert [m for m in CURRICULUM if labels[m] == "act-only"] == ["TP act-only", "BC then PPO", "TP V1 appendix"]
 
 
 def test_every_curriculum_row_trains_one_iteration_at_smoke_size_with_finite_losses():

@@ -61,11 +61,6 @@ OFFPOLICY = ("HER+demos", "SAIL")
 # What each row needs of the demonstrator: only its actions while it plays (and q: the paper's assumption),
 # a rule that labels any state the policy visits, or nothing.
 ACT_ONLY, QUERYABLE, NONE = "act-only", "queryable rule", "none"
-ASSUMES = {"TP V1": QUERYABLE, "TP V2": QUERYABLE, "TP V3": QUERYABLE, "TP V1 appendix": ACT_ONLY,
-           "TP V1 authors": ACT_ONLY, "TP no IS": ACT_ONLY, "TP fixed step": ACT_ONLY, "PPO": NONE,
-           "HER+demos": ACT_ONLY, "SAIL": ACT_ONLY, "RND": NONE, "TP act-only": ACT_ONLY, "BC then PPO": ACT_ONLY,
-           "PPO + BC": QUERYABLE, "DAgger": QUERYABLE, "TP V1 anneal": QUERYABLE, "PPO + BC anneal": QUERYABLE,
-           "TP V1 filtered BC": QUERYABLE, "PPO + filtered BC": QUERYABLE}
 CPU_ONLY = ("TP act-only", "BC then PPO", "PPO + BC", "DAgger", "TP V1 anneal", "PPO + BC anneal",
             "TP V1 filtered BC", "PPO + filtered BC")
 # The default rows at CPU scale: grouped by what they assume (issue 38), then the rows of the imitation terms
@@ -123,7 +118,7 @@ def method_config(method: str, scale: str, seeds: int) -> TrainConfig:
 def assumes(cfg: TrainConfig) -> str:
     """What a row's config needs of the demonstrator: a rule label on states the policy visits (an imitation
     term toward the rule, or DAgger), only its actions (demonstrator steps, recorded demonstrations), or
-    nothing. The CPU presets' labels are `ASSUMES` (tested equal)."""
+    nothing. Read from the config, so a row's label follows its preset (the paper's TP is act-only, ours is not)."""
     if cfg.method == "temporal":
         t = cfg.temporal
         return QUERYABLE if t.demo_loss != "is" and (t.bc_target != "taken" or t.imitation_steps == "all") else ACT_ONLY
