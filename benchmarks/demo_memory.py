@@ -23,7 +23,7 @@ import numpy as np
 
 from jaxphase.config import load_config
 from jaxphase.envs_registry import make_env
-from jaxphase.ppo.train import make_train
+from jaxphase.onpolicy.train import make_train
 from jaxphase.reward.demonstrations import collect, save
 
 MB = 1024 * 1024

@@ -44,6 +44,11 @@ VARIANTS: dict[str, list[str]] = {
     "authors': 4 steps, lr 7e-5": ["reward.disc_epochs=4", "reward.disc_learning_rate=0.00007"],
     # a start that plays at the floor (BC without DAgger) may need more of the dense reward than the preset's 0.15
     "w_init 0.5": ["reward.w_init=0.5"],
+    # issue 38: the dense reward at full weight, kept only until the sparse reward appears (per-step success 0.1,
+    # three times the zero-action floor), then the sparse reward alone
+    "w 1 until success 0.1": ["reward.w_init=1.0", "reward.dense_until=target_reward", "reward.dense_until_level=0.1"],
+    # issue 38: fewer demonstrations for the discriminator (the preset's 1,536 / 96)
+    "16 demonstrations": ["reward.demo_episodes=16"],
     # the reference: no dense reward at all (its discriminator columns are nan)
     "PPO (sparse reward alone)": ["method=ppo"],
 }
@@ -72,7 +77,20 @@ def measure(run: Path) -> dict:
         "step_success_last_per_seed": window_mean(m, "step_success", 0.1, head=False),
         # the mean over all updates: the success of the training episodes, the cost of learning (issue 38)
         "mean_training_success_per_seed": window_mean(m, "step_success", 1.0, head=False),
+        # the first update at which the dense reward's weight was 0 (None: never), e.g. reward.dense_until's stop
+        "first_update_w_zero_per_seed": first_update_w_zero(m),
     }
+
+
+def first_update_w_zero(metrics: dict) -> list:
+    if "w" not in metrics:
+        return [None] * len(np.unique(metrics["seed"]))
+    out = []
+    for seed in np.unique(metrics["seed"]):
+        rows = metrics["seed"] == seed
+        zero = np.flatnonzero(np.asarray(metrics["w"])[rows] <= 0.0)
+        out.append(None if zero.size == 0 else int(np.asarray(metrics["iteration"])[rows][zero[0]]))
+    return out
 
 
 def train_wall_s(run: Path) -> float:

@@ -34,7 +34,7 @@ def _child(args) -> dict:
     import jax
 
     from jaxphase.config import load_config
-    from jaxphase.ppo.train import make_train
+    from jaxphase.onpolicy.train import make_train
     from jaxphase.sharding import make_mesh
 
     overrides = [f"run.seeds={args.seeds}", f"run.chunk_iterations={args.chunk_iterations}",

@@ -18,7 +18,7 @@ import jax
 import numpy as np
 
 from jaxphase.config import load_config
-from jaxphase.ppo.train import make_train
+from jaxphase.onpolicy.train import make_train
 from jaxphase.pretrain import pretrain_seeds
 
 BASE = "configs/fetch_pick_and_place/reward_warm_cpu.yaml"

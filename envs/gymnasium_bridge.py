@@ -109,10 +109,61 @@ class JaxGymEnv(gym.Env):
                 info)
 
 
+def goal_layout(env: Any) -> dict[str, tuple[int, int]]:
+    """Where gymnasium-robotics' three keys sit in a goal env's flat observation (its `goal_slices`, and the
+    rest as `observation`)."""
+    slices = dict(env.goal_slices)
+    taken = sorted(slices.values())
+    rest = [(a, b) for a, b in zip([0] + [t[1] for t in taken], [t[0] for t in taken] + [env.observation_size]) if b > a]
+    if len(rest) != 1:
+        raise ValueError(f"{type(env).__name__}: the observation besides the goals is not one contiguous block")
+    return {"observation": rest[0], **slices}
+
+
+def _goal_space(env: Any, low: np.ndarray | None = None, high: np.ndarray | None = None) -> gym.spaces.Dict:
+    layout = goal_layout(env)
+    flat_low, flat_high = observation_bounds(env)
+    return gym.spaces.Dict({k: gym.spaces.Box(flat_low[a:b], flat_high[a:b], dtype=np.float32)
+                            for k, (a, b) in layout.items()})
+
+
+def _split_goals(layout: dict[str, tuple[int, int]], obs: np.ndarray) -> dict[str, np.ndarray]:
+    return {k: np.ascontiguousarray(obs[..., a:b]) for k, (a, b) in layout.items()}
+
+
+class JaxGoalEnv(JaxGymEnv):
+    """A goal-conditioned JAX env (Fetch) with gymnasium-robotics' goal-env interface: a Dict observation
+    (observation, achieved_goal, desired_goal), `compute_reward(achieved_goal, desired_goal, info)` on any
+    batch of goals (what HER relabels with; SB3's `HerReplayBuffer` calls it) and `info["is_success"]`. What
+    `gymnasium.make("jaxphase/FetchPickAndPlace-v0")` returns; `flat=True` gives the flat `Box` view instead."""
+
+    def __init__(self, env: Any, render_mode: str | None = None):
+        super().__init__(env, render_mode=render_mode)
+        self._layout = goal_layout(env)
+        self.observation_space = _goal_space(env)
+        self._compute_reward = jax.jit(env.compute_reward)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        obs, info = super().reset(seed=seed, options=options)
+        return _split_goals(self._layout, obs), info
+
+    def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
+        obs, reward, terminated, truncated, info = super().step(action)
+        return _split_goals(self._layout, obs), reward, terminated, truncated, info
+
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray | float:
+        """The sparse reward of each (achieved, desired) pair, over any leading batch dims (float32)."""
+        out = np.asarray(self._compute_reward(jnp.asarray(achieved_goal, jnp.float32),
+                                              jnp.asarray(desired_goal, jnp.float32)), np.float32)
+        return float(out) if out.ndim == 0 else out
+
+
 class JaxVectorEnv(VectorEnv):
     """`num_envs` copies of a JAX env as one `gymnasium.vector.VectorEnv`, stepped by one jitted program."""
 
-    def __init__(self, env: Any, num_envs: int, autoreset_mode: str = "next_step", render_mode: str | None = None):
+    def __init__(self, env: Any, num_envs: int, autoreset_mode: str = "next_step", render_mode: str | None = None,
+                 goal_dict: bool = False):
+        """`goal_dict`: a goal env's observation as gymnasium-robotics' Dict (see `JaxGoalEnv`)."""
         if int(num_envs) < 1:
             raise ValueError(f"num_envs={num_envs!r}: must be an integer >= 1")
         if autoreset_mode not in AUTORESET_MODES:
@@ -124,6 +175,10 @@ class JaxVectorEnv(VectorEnv):
         self.metadata = {"autoreset_mode": AUTORESET_MODES[autoreset_mode]}
         self.render_mode = None
         self.single_observation_space, self.single_action_space = _spaces(env)
+        self._layout = goal_layout(env) if goal_dict else None
+        if goal_dict:
+            self.single_observation_space = _goal_space(env)
+            self._compute_reward = jax.jit(env.compute_reward)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._same_step = autoreset_mode == "same_step"
@@ -166,7 +221,17 @@ class JaxVectorEnv(VectorEnv):
         self._key, sub = jax.random.split(self._key)
         self._state = self._reset_all(sub)
         self._needs_reset = np.zeros(self.num_envs, bool)
-        return _numpy(self._state.obs, np.float32), {}
+        return self._obs(_numpy(self._state.obs, np.float32)), {}
+
+    def _obs(self, flat: np.ndarray) -> np.ndarray | dict[str, np.ndarray]:
+        return flat if self._layout is None else _split_goals(self._layout, flat)
+
+    def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None) -> np.ndarray:
+        """As `JaxGoalEnv.compute_reward` (goal_dict only)."""
+        if self._layout is None:
+            raise AttributeError("compute_reward: this vector env was made without goal_dict=True")
+        return np.asarray(self._compute_reward(jnp.asarray(achieved_goal, jnp.float32),
+                                               jnp.asarray(desired_goal, jnp.float32)), np.float32)
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         if self._state is None:
@@ -181,11 +246,12 @@ class JaxVectorEnv(VectorEnv):
             infos[f"_{k}"] = np.ones(self.num_envs, bool)
         if self._same_step:
             if ended.any():
-                infos["final_obs"] = _numpy(final_obs, np.float32)
+                infos["final_obs"] = self._obs(_numpy(final_obs, np.float32))
                 infos["_final_obs"] = ended
         else:
             self._needs_reset = ended
-        return (_numpy(obs, np.float32), _numpy(reward, np.float32), _numpy(terminated), _numpy(truncated), infos)
+        return (self._obs(_numpy(obs, np.float32)), _numpy(reward, np.float32), _numpy(terminated), _numpy(truncated),
+                infos)
 
     def close_extras(self, **kwargs: Any) -> None:
         self._state = None

@@ -3,7 +3,8 @@
     gymnasium.make("jaxphase/PyFlags-v0")                          # the JAX simulator, one env
     gymnasium.make_vec("jaxphase/PyFlags-v0", num_envs=64)         # one jitted batch (JaxVectorEnv)
     gymnasium.make("jaxphase/PyFlagsReference-v0")                 # the pymunk reference env
-    gymnasium.make("envs:jaxphase/FetchPickAndPlace-v0")           # "envs:" imports the package first
+    gymnasium.make("envs:jaxphase/FetchPickAndPlace-v0")           # "envs:" imports the package first; a goal env:
+                                                                   # Dict obs + compute_reward (flat=True: Box(31))
 
 Keyword arguments go to the env's config (`PyFlagsConfig` or `FetchConfig`), e.g. `horizon=512`,
 `action_space="unit"` (PyFlags) or `backend="mjx"` (Fetch); `make_vec` also takes `autoreset_mode`.
@@ -38,20 +39,25 @@ def make_jax_env(name: str, **config: Any) -> Any:
     raise ValueError(f"env name={name!r}: allowed values are {sorted(JAX_ENVS.values())}")
 
 
-def make_single(name: str, render_mode: str | None = None, **config: Any) -> gym.Env:
-    """gymnasium entry point: one JAX env as a `gymnasium.Env`."""
-    from envs.gymnasium_bridge import JaxGymEnv
+def make_single(name: str, render_mode: str | None = None, flat: bool = False, **config: Any) -> gym.Env:
+    """gymnasium entry point: one JAX env as a `gymnasium.Env`; a goal env (Fetch) with gymnasium-robotics'
+    Dict observation and `compute_reward` unless `flat` (the flat Box(31) view)."""
+    from envs.gymnasium_bridge import JaxGoalEnv, JaxGymEnv
 
-    return JaxGymEnv(make_jax_env(name, **config), render_mode=render_mode)
+    env = make_jax_env(name, **config)
+    goal = hasattr(env, "goal_slices") and not flat
+    return (JaxGoalEnv if goal else JaxGymEnv)(env, render_mode=render_mode)
 
 
 def make_vector(name: str, num_envs: int = 1, autoreset_mode: str = "next_step", render_mode: str | None = None,
-                **config: Any) -> gym.vector.VectorEnv:
-    """gymnasium vector entry point: `num_envs` JAX envs as one jitted `VectorEnv`."""
+                flat: bool = False, **config: Any) -> gym.vector.VectorEnv:
+    """gymnasium vector entry point: `num_envs` JAX envs as one jitted `VectorEnv` (Dict goal observations
+    for a goal env unless `flat`)."""
     from envs.gymnasium_bridge import JaxVectorEnv
 
-    return JaxVectorEnv(make_jax_env(name, **config), num_envs, autoreset_mode=autoreset_mode,
-                        render_mode=render_mode)
+    env = make_jax_env(name, **config)
+    return JaxVectorEnv(env, num_envs, autoreset_mode=autoreset_mode, render_mode=render_mode,
+                        goal_dict=hasattr(env, "goal_slices") and not flat)
 
 
 def make_reference(render_mode: str | None = None, **config: Any) -> gym.Env:

@@ -5,7 +5,7 @@ that differ. Plain PPO is the identity case (`jaxphase.ppo.algorithm.ppo_algorit
 `jaxphase.temporal.algorithm.temporal_algorithm`; reward phasing, `jaxphase.reward.algorithm.reward_algorithm`,
 also uses the optional hooks (reward relabelling before GAE, a step after the SGD passes, the optimiser's
 learning rate); RND, `jaxphase.rnd.algorithm.rnd_algorithm`, replaces the GAE (two of them, over two value
-heads) and trains its predictor after the SGD passes. This module holds only the type; `jaxphase.methods` maps `config.method` to the builders,
+heads) and trains its predictor after the SGD passes. This module holds only the type; each method's record (`jaxphase.method_record`) builds its Algorithm,
 so the methods import this module and nothing here imports them.
 """
 

@@ -113,12 +113,13 @@ def build_parser() -> argparse.ArgumentParser:
                     help="sample the actions as in training (default: the policy's most likely action)")
 
     rep = sub.add_parser("reproduce", help="train the paper's comparisons and write their figure and JSON summary")
-    rep.add_argument("experiment", choices=["pyflags-temporal", "fetch-reward"],
+    rep.add_argument("experiment", choices=["pyflags-temporal", "fetch-reward", "fetch-temporal"],
                      help="pyflags-temporal: what the curriculum adds, rows by what they assume of the demonstrator "
                           "(--rows all: also Figures A.2, A.3's variants and ablations); "
-                          "fetch-reward: Figures A.4 / A.5 (reward phasing V1, V2 vs PPO on the sparse reward)")
+                          "fetch-reward: Figures A.4 / A.5 (reward phasing V1, V2 vs PPO on the sparse reward); "
+                          "fetch-temporal: TP V1 on Fetch from scratch against PPO (the paper left it empty)")
     rep.add_argument("--env", choices=["pick-and-place", "slide"], default="pick-and-place",
-                     help="fetch-reward only: the Fetch task (default pick-and-place)")
+                     help="fetch-reward and fetch-temporal: the Fetch task (default pick-and-place)")
     rep.add_argument("--scale", choices=["cpu", "paper", "smoke", "demo"], default="cpu",
                      help="cpu: the *_cpu.yaml presets (fetch-reward: under 90 minutes on 2 cores at --steps' "
                           "default); paper: the appendix's settings; smoke: seconds, checks the pipeline only; "
@@ -196,6 +197,10 @@ def build_parser() -> argparse.ArgumentParser:
     bsw.add_argument("--json", action="store_true")
     from jaxphase.bench.offpolicy import steps_arg as _offpolicy_steps
 
+    sbh = bench_sub.add_parser("sb3-her", help="SB3's DDPG + HerReplayBuffer on our FetchPickAndPlace against on "
+                                               "gymnasium-robotics' FetchPickAndPlace-v4 (steps/s, side by side)")
+    sbh.add_argument("--steps", type=_positive_int, default=3000, help="env steps on each env (default 3000)")
+    sbh.add_argument("--json", action="store_true")
     off = bench_sub.add_parser("offpolicy", help="DDPG + HER on FetchPickAndPlace: ours vs SB3's HerReplayBuffer "
                                                  "(steps/s, success at equal steps)")
     off.add_argument("--steps", type=_offpolicy_steps, default=10_000,
@@ -287,6 +292,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = bench_ppo(steps=args.steps, sb3_steps=args.sb3_steps, horizon=args.horizon, hidden=tuple(args.hidden),
                            tasks=tasks, progress=None if args.json else print)
         print(json.dumps(result) if args.json else ppo_table(result))
+        return 0
+    if args.command == "bench" and args.bench == "sb3-her":
+        from jaxphase.bench.sb3_her import bench_sb3_her, format_table as sb3_her_table
+
+        result = bench_sb3_her(steps=args.steps, progress=None if args.json else print)
+        print(json.dumps(result) if args.json else sb3_her_table(result))
         return 0
     if args.command == "bench" and args.bench == "offpolicy":
         from jaxphase.bench.offpolicy import bench_offpolicy, format_table as offpolicy_table
@@ -434,6 +445,16 @@ def _reproduce(args: argparse.Namespace) -> int:
 
     rows = tuple(r.strip() for r in args.rows.split(",") if r.strip()) if args.rows else None
     try:
+        if args.experiment == "fetch-temporal":
+            from jaxphase.reproduce.fetch_temporal import format_summary, reproduce_fetch_temporal
+
+            if rows is not None:
+                raise ConfigError("--rows is for pyflags-temporal and fetch-reward; fetch-temporal trains TP V1 and PPO")
+            rep = reproduce_fetch_temporal(args.env, args.scale, args.seeds or 2, args.out, args.results, args.resume,
+                                           args.eval_episodes, show_progress=not args.quiet, steps=args.steps)
+            print(format_summary(rep.summary))
+            print(f"summary: {rep.json}")
+            return 0
         if args.experiment == "fetch-reward":
             from jaxphase.reproduce.fetch_reward import format_summary, reproduce_fetch_reward
 

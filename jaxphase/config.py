@@ -7,6 +7,8 @@ naming the key and what is allowed. The CLI turns that into one line and exit co
 from __future__ import annotations
 
 import dataclasses
+import importlib
+import math
 import typing
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -14,6 +16,7 @@ from typing import Any, Callable, Mapping, Sequence
 import yaml
 
 from envs.pyflags.config import PyFlagsConfig
+from jaxphase import method_record
 
 _GAME = PyFlagsConfig()  # the game's defaults are defined once, there
 ENV_NAMES = ("pyflags", "pyflags-reach", "fetch-pick-and-place", "fetch-slide")
@@ -21,9 +24,6 @@ PYFLAGS_ACTION_SPACES = ("appendix", "unit")  # as envs.pyflags.config.ACTION_BO
 FETCH_BACKENDS = ("auto", "mujoco", "mjx")  # as envs.fetch.config.BACKENDS (not imported: it loads mujoco)
 FETCH_REWARD_FORMS = ("gymnasium", "paper")
 ACTIVATIONS = ("tanh", "relu")
-METHODS = ("ppo", "temporal", "reward", "her_demos", "sail", "rnd")
-# the methods trained by the off-policy trainer (jaxphase.offpolicy), not by PPO's loop
-OFFPOLICY_METHODS = ("her_demos", "sail")
 HER_RELABELS = ("future", "none")  # her.relabel: HER's "future" strategy, or no relabelling (PyFlags: no goal)
 MIXINGS = ("step", "block", "prefix")  # temporal phasing V1, V2, V3
 SCHEDULES = ("dynamic", "fixed")
@@ -52,8 +52,24 @@ DISCRIMINATORS = ("airl", "gail")
 # when the discriminator trains on a rollout: after the PPO update (ours), or before its reward labels that
 # rollout (the authors' code)
 DISC_UPDATES = ("after_ppo", "before_reward")
+# reward.dense_until: the dense reward phased out by the schedule (the appendix), or also stopped for good once a
+# rollout's mean env reward per step reaches dense_until_level (kept only until the sparse reward appears)
+DENSE_UNTIL = ("schedule", "target_reward")
 IRL_REWARDS = ("softplus", "logit", "shaping")  # reward.irl_reward: jaxphase.reward.discriminator.dense_reward
 DEMONSTRATOR_ENVS = ("pyflags", "fetch-pick-and-place", "fetch-slide")  # the envs with a rule demonstrator
+ENV_SOURCES = ("entry_point", "gymnax", "brax")  # env: keys that bring your own env instead of a name
+
+
+class _Lazy:
+    """A rule's message computed when it is shown (the registered methods are known only then)."""
+
+    def __init__(self, make: Callable[[], str]):
+        self.make = make
+
+    def __str__(self) -> str:
+        return self.make()
+
+    __format__ = lambda self, spec: format(str(self), spec)
 
 
 class ConfigError(ValueError):
@@ -77,6 +93,13 @@ class EnvConfig:
     read `horizon` (default 50 for them when left at PyFlags' default), `backend` and `reward_form`)."""
 
     name: str = "pyflags"
+    # Your own env (exactly one, instead of a name above; docs/extending.md): a "package.module:function" that
+    # returns a Brax-API env with the envs.contract attributes, a gymnax id, or a Brax env name
+    # (brax.envs.get_environment). The section's other keys go to that call as keyword arguments (`kwargs`).
+    entry_point: str = ""
+    gymnax: str = ""
+    brax: str = ""
+    kwargs: tuple[tuple[str, Any], ...] = ()
     horizon: int = _GAME.horizon
     reload_steps: int = _GAME.reload_steps
     respawn_min: int = _GAME.respawn_min
@@ -87,8 +110,16 @@ class EnvConfig:
     reward_form: str = "gymnasium"
     action_space: str = "appendix"  # PyFlags: "appendix" ([-1,1] x [0,1] x fire >= 0.5) or "unit" (Brax's [-1,1]^3)
 
+    @property
+    def source(self) -> str:
+        """Where the env comes from: "entry_point", "gymnax", "brax", or "" (one of ENV_NAMES)."""
+        return next((k for k in ENV_SOURCES if getattr(self, k)), "")
+
+    @property
+    def kwargs_dict(self) -> dict[str, Any]:
+        return {k: _thaw(v) for k, v in self.kwargs}
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
-        name=(lambda v: v in ENV_NAMES, f"one of {', '.join(ENV_NAMES)}"),
         action_space=(lambda v: v in PYFLAGS_ACTION_SPACES, f"one of {', '.join(PYFLAGS_ACTION_SPACES)}"),
         horizon=(_positive, "an integer >= 1"),
         reload_steps=(lambda v: v >= 0, "an integer >= 0"),
@@ -269,6 +300,8 @@ class RewardConfig:
     `demo_file`: demonstrations saved by `jaxphase demos` ("" = collect them when training starts).
     `irl_reward`: the dense reward taken from the discriminator: "softplus" (-log(1 - D), the spec's), "logit"
     (log D - log(1 - D)) or "shaping" (AIRL's f(s, s') alone, without the -log pi entropy term).
+    `dense_until`: "schedule" (the appendix) or "target_reward": beta also jumps to 1 for good after the first
+    update whose rollout's mean env reward per step reached `dense_until_level` (docs/reward_phasing.md).
     """
 
     variant: str = "constant"
@@ -297,6 +330,9 @@ class RewardConfig:
     disc_label_smoothing: float = 0.0  # targets 1 - eps (demo) and eps (policy) in the logistic loss
     disc_replay: int = 0  # past rollouts kept; the policy side of each step is drawn from them and the current one
     disc_update: str = "after_ppo"
+    dense_until: str = "schedule"
+    # the rollout's mean env reward per step that stops the dense reward (env.reward_form paper: per-step success)
+    dense_until_level: float = 0.1
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         variant=(lambda v: v in REWARD_VARIANTS, f"one of {', '.join(REWARD_VARIANTS)}"),
@@ -320,6 +356,8 @@ class RewardConfig:
         disc_label_smoothing=(lambda v: 0.0 <= v < 0.5, "a number in [0, 0.5) (0: off)"),
         disc_replay=(lambda v: 0 <= v <= 1024, "an integer in [0, 1024] (past rollouts; 0: off)"),
         disc_update=(lambda v: v in DISC_UPDATES, f"one of {', '.join(DISC_UPDATES)}"),
+        dense_until=(lambda v: v in DENSE_UNTIL, f"one of {', '.join(DENSE_UNTIL)}"),
+        dense_until_level=(math.isfinite, "a finite number (the mean env reward per step that stops the dense reward)"),
     )
 
 
@@ -566,7 +604,9 @@ class RunConfig:
 class TrainConfig:
     """A whole training run."""
 
-    method: str = "ppo"
+    method: str = "ppo"  # a registered method (jaxphase.method_record): ppo, temporal, reward, rnd, her_demos, sail
+    # modules imported before the config is checked, which register methods of your own (docs/extending.md)
+    plugins: tuple[str, ...] = ()
     env: EnvConfig = EnvConfig()
     network: NetworkConfig = NetworkConfig()
     ppo: PPOConfig = PPOConfig()
@@ -579,12 +619,13 @@ class TrainConfig:
     sail: SAILConfig = SAILConfig()
     run: RunConfig = RunConfig()
 
-    RULES: typing.ClassVar[dict[str, Rule]] = _rules(method=(lambda v: v in METHODS, f"one of {', '.join(METHODS)}"))
+    RULES: typing.ClassVar[dict[str, Rule]] = _rules(
+        method=(lambda v: v in method_record.names(), _Lazy(lambda: f"one of {', '.join(method_record.names())}")))
 
     @property
     def steps_per_iteration(self) -> int:
         """Env steps collected per iteration (per seed): PPO's batch, or the off-policy episodes."""
-        if self.method in OFFPOLICY_METHODS:
+        if method_record.is_off_policy(self.method):
             return self.offpolicy.num_envs * self.env_horizon
         return self.ppo.batch_size
 
@@ -597,13 +638,19 @@ class TrainConfig:
 
     @property
     def iterations(self) -> int:
-        total = self.offpolicy.total_steps if self.method in OFFPOLICY_METHODS else self.ppo.total_steps
+        total = self.offpolicy.total_steps if method_record.is_off_policy(self.method) else self.ppo.total_steps
         return max(1, total // self.steps_per_iteration)
 
 
 def _coerce(key: str, value: Any, hint: Any) -> Any:
     """Check `value` against the field's type hint; ints are accepted for floats, lists for tuples."""
     origin = typing.get_origin(hint)
+    if key.endswith("env.kwargs") or key == "kwargs":  # built by _env_section
+        return value
+    if origin is tuple and typing.get_args(hint)[:1] == (str,):
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise ConfigError(f"{key}: expected a list of strings, got {value!r}")
+        return tuple(value)
     if origin is tuple:
         if not isinstance(value, (list, tuple)) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
             raise ConfigError(f"{key}: expected a list of integers, got {value!r}")
@@ -632,6 +679,8 @@ def _build(cls: type, raw: Any, prefix: str) -> Any:
         raise ConfigError(f"{prefix or 'config'}: expected a mapping of keys, got {raw!r}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
+    if cls is EnvConfig:
+        raw = _env_section(raw, prefix, fields)
     unknown = sorted(set(raw) - set(fields))
     if unknown:
         where = f"{prefix}." if prefix else ""
@@ -651,7 +700,51 @@ def _build(cls: type, raw: Any, prefix: str) -> Any:
     return cls(**values)
 
 
+def _env_section(raw: Mapping[str, Any], prefix: str, fields: Mapping[str, Any]) -> dict[str, Any]:
+    """With your own env (`entry_point`, `gymnax` or `brax`), the section's keys that are not EnvConfig's are
+    that env's keyword arguments; its name defaults to "<source>:<value>"."""
+    raw = dict(raw)
+    sources = [k for k in ENV_SOURCES if raw.get(k)]
+    if len(sources) > 1:
+        raise ConfigError(f"{prefix}: give one of {', '.join(ENV_SOURCES)}, got {', '.join(sources)}")
+    if not sources:
+        if raw.get("kwargs"):
+            raise ConfigError(f"{prefix}.kwargs: keyword arguments are for your own env; give one of "
+                              f"{', '.join(ENV_SOURCES)}")
+        raw.pop("kwargs", None)
+        return raw
+    kwargs = raw.pop("kwargs", None) or {}
+    if isinstance(kwargs, (list, tuple)):  # the stored form: [[key, value], ...]
+        kwargs = {k: v for k, v in kwargs}
+    if not isinstance(kwargs, Mapping):
+        raise ConfigError(f"{prefix}.kwargs: expected a mapping of keyword arguments, got {kwargs!r}")
+    kwargs = {**kwargs, **{k: raw.pop(k) for k in list(raw) if k not in fields}}
+    raw["kwargs"] = tuple((str(k), _freeze(v)) for k, v in sorted(kwargs.items()))
+    raw.setdefault("name", raw[sources[0]] if sources[0] == "entry_point" else f"{sources[0]}:{raw[sources[0]]}")
+    return raw
+
+
+def _freeze(value: Any) -> Any:
+    """A YAML value made hashable (lists -> tuples, mappings -> sorted pairs), so that a config stays hashable."""
+    if isinstance(value, Mapping):
+        return ("__mapping__",) + tuple((k, _freeze(v)) for k, v in sorted(value.items()))
+    if isinstance(value, (list, tuple)):
+        return tuple(_freeze(v) for v in value)
+    return value
+
+
+def _thaw(value: Any) -> Any:
+    if isinstance(value, tuple) and value[:1] == ("__mapping__",):
+        return {k: _thaw(v) for k, v in value[1:]}
+    if isinstance(value, tuple):
+        return [_thaw(v) for v in value]
+    return value
+
+
 def _check_cross(cfg: TrainConfig) -> TrainConfig:
+    if not cfg.env.source and cfg.env.name not in ENV_NAMES:
+        raise ConfigError(f"env.name={cfg.env.name!r} is out of range: allowed one of {', '.join(ENV_NAMES)} (or "
+                          f"bring your own env with env.entry_point, env.gymnax or env.brax)")
     if cfg.env.respawn_max < cfg.env.respawn_min:
         raise ConfigError(f"env.respawn_max={cfg.env.respawn_max} is out of range: allowed an integer >= "
                           f"env.respawn_min ({cfg.env.respawn_min})")
@@ -681,24 +774,17 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
     if t.demo_loss == "filtered_bc" and t.bc_target == "taken":
         raise ConfigError("temporal.demo_loss='filtered_bc' filters a rule label by the policy's own advantage: it "
                           f"needs temporal.bc_target 'rule' or 'rule_intent', got {t.bc_target!r}")
-    if cfg.method in ("temporal", "reward") and cfg.env.action_space != "appendix" and cfg.env.name.startswith("pyflags"):
+    record = method_record.get(cfg.method)
+    on_policy_demonstrator = record.needs_demonstrator and record.trainer == "on_policy"
+    if on_policy_demonstrator and cfg.env.action_space != "appendix" and cfg.env.name.startswith("pyflags"):
         raise ConfigError(f"env.action_space={cfg.env.action_space!r}: method={cfg.method} needs 'appendix' (the rule "
                           f"demonstrator acts in the appendix's convention); 'unit' is for method=ppo")
-    if cfg.method == "temporal" and cfg.env.name != "pyflags":
-        raise ConfigError(f"method=temporal needs env.name=pyflags (the env with a demonstrator), got {cfg.env.name!r}")
-    if cfg.method == "reward" and cfg.env.name not in DEMONSTRATOR_ENVS:
-        raise ConfigError(f"method=reward needs an env with a rule demonstrator (env.name one of "
-                          f"{', '.join(DEMONSTRATOR_ENVS)}), got {cfg.env.name!r}")
-    if cfg.method == "reward" and cfg.ppo.batch_size % cfg.reward.disc_minibatches:
-        raise ConfigError(f"reward.disc_minibatches={cfg.reward.disc_minibatches} must divide num_envs x "
-                          f"unroll_length = {cfg.ppo.batch_size}")
-    if cfg.method == "reward" and cfg.reward.irl_reward == "shaping" and cfg.reward.discriminator != "airl":
-        raise ConfigError(f"reward.irl_reward='shaping' needs reward.discriminator='airl' (GAIL has no f(s, s')), "
-                          f"got {cfg.reward.discriminator!r}; allowed with gail: softplus, logit")
-    if cfg.method == "reward" and cfg.reward.demo_file and not Path(cfg.reward.demo_file).is_file():
-        raise ConfigError(f"reward.demo_file={cfg.reward.demo_file!r}: no such file (write one with `jaxphase demos`, "
-                          f"or leave it empty to collect the demonstrations when training starts)")
-    if cfg.pretrain.enabled and cfg.env.name not in DEMONSTRATOR_ENVS:
+    if on_policy_demonstrator and not _may_have_demonstrator(cfg.env):
+        raise ConfigError(f"method={cfg.method} needs an env with a rule demonstrator (env.name one of "
+                          f"{', '.join(DEMONSTRATOR_ENVS)}, or your own env with one), got {cfg.env.name!r}")
+    if record.check is not None and record.trainer == "on_policy":
+        record.check(cfg)
+    if cfg.pretrain.enabled and not _may_have_demonstrator(cfg.env):
         raise ConfigError(f"pretrain needs an env with a rule demonstrator (env.name one of "
                           f"{', '.join(DEMONSTRATOR_ENVS)}), got {cfg.env.name!r}")
     if cfg.pretrain.dagger_rounds and not cfg.pretrain.bc_steps:
@@ -706,11 +792,16 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
                           f"pretrain.bc_steps >= 1")
     if cfg.pretrain.enabled and cfg.reward.demo_file and not Path(cfg.reward.demo_file).is_file():
         raise ConfigError(f"reward.demo_file={cfg.reward.demo_file!r}: no such file (pretrain reads its demonstrations)")
-    if cfg.method in OFFPOLICY_METHODS:
+    if record.trainer == "off_policy":
         _check_offpolicy(cfg)
     if cfg.env.map_file != "default" and not Path(cfg.env.map_file).is_file():
         raise ConfigError(f"env.map_file={cfg.env.map_file!r}: no such file (or use 'default')")
     return cfg
+
+
+def _may_have_demonstrator(env: EnvConfig) -> bool:
+    """One of our envs with a rule demonstrator, or your own env (whether it has one is checked when it is built)."""
+    return bool(env.source) or env.name in DEMONSTRATOR_ENVS
 
 
 def _check_offpolicy(cfg: TrainConfig) -> None:
@@ -720,14 +811,9 @@ def _check_offpolicy(cfg: TrainConfig) -> None:
     if cfg.env.name == "pyflags" and cfg.env.action_space != "unit":
         raise ConfigError(f"env.action_space={cfg.env.action_space!r}: method={cfg.method} (a deterministic tanh "
                           f"actor) needs 'unit' on pyflags")
-    if cfg.method == "her_demos" and cfg.her.relabel == "future" and not cfg.env.name.startswith("fetch-"):
-        raise ConfigError(f"her.relabel='future' needs a goal-conditioned env (fetch-pick-and-place, fetch-slide); "
-                          f"{cfg.env.name} has no goal: use her.relabel=none")
-    extra = cfg.her.demo_batch_size if cfg.method == "her_demos" else cfg.sail.teacher_batch_size
-    name = "her.demo_batch_size" if cfg.method == "her_demos" else "sail.teacher_batch_size"
-    if extra >= cfg.offpolicy.batch_size:
-        raise ConfigError(f"{name}={extra} is out of range: allowed less than offpolicy.batch_size "
-                          f"({cfg.offpolicy.batch_size}), which includes them")
+    record = method_record.get(cfg.method)
+    if record.check is not None:
+        record.check(cfg)
     if cfg.offpolicy.buffer_size < cfg.env_horizon:
         raise ConfigError(f"offpolicy.buffer_size={cfg.offpolicy.buffer_size} is out of range: allowed at least one "
                           f"episode (env.horizon = {cfg.env_horizon} transitions)")
@@ -766,32 +852,95 @@ def parse_override(text: str) -> tuple[str, Any]:
 
 
 def config_from_dict(raw: Mapping[str, Any], overrides: Sequence[str] = ()) -> TrainConfig:
+    if isinstance(raw, Mapping) and "base" in raw:
+        raise ConfigError(f"base={raw['base']!r}: only a preset file names a base (load_config reads the chain)")
     tree = _to_plain(raw)
     for text in overrides:
         key, value = parse_override(text)
         _set_path(tree, key, value)
+    if isinstance(tree, Mapping):
+        import_plugins(tree.get("plugins") or ())
     return _check_cross(_build(TrainConfig, tree, ""))
 
 
+def import_plugins(modules: Any) -> None:
+    """Import the modules a config names under `plugins:` (each registers its methods); one-line errors."""
+    if isinstance(modules, str) or not isinstance(modules, (list, tuple)):
+        raise ConfigError(f"plugins={modules!r}: expected a list of module names, e.g. plugins: [my_package.my_method]")
+    for name in modules:
+        try:
+            importlib.import_module(str(name))
+        except ImportError as err:
+            raise ConfigError(f"plugins: module {name!r} does not import ({err})") from None
+
+
 def load_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
-    """Read a YAML preset and apply `key=value` overrides."""
+    """Read a YAML preset (with its `base:` chain, `load_preset`) and apply `key=value` overrides."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config file {str(path)!r} not found (presets live in configs/, e.g. configs/pyflags/ppo.yaml)")
-    try:
-        raw = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+    raw, chain = load_preset(path)
     try:
         return config_from_dict(raw, overrides)
     except ConfigError as err:
-        raise ConfigError(f"{path}: {err}") from None
+        bases = f" (with its base {' -> '.join(p.name for p in chain[1:])})" if len(chain) > 1 else ""
+        raise ConfigError(f"{path}{bases}: {err}") from None
+
+
+def load_preset(path: str | Path) -> tuple[dict[str, Any], list[Path]]:
+    """A preset's raw values with its `base:` chain merged in, and the chain (the preset first).
+
+    `base: other.yaml` (a path relative to the preset's folder) starts from that preset's values; the file then
+    lists only its changes. Sections merge key by key; any other value (a list too) replaces the base's."""
+    chain: list[Path] = []
+    path = first = Path(path)
+    layers = []
+    while True:
+        resolved = path.resolve()
+        if resolved in chain:
+            names = " -> ".join(p.name for p in chain + [resolved])
+            raise ConfigError(f"{first}: base chain {names} is a cycle")
+        chain.append(resolved)
+        try:
+            raw = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as err:
+            raise ConfigError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+        if not isinstance(raw, Mapping):
+            raise ConfigError(f"{path}: expected a mapping of keys, got {raw!r}")
+        raw = dict(raw)
+        base = raw.pop("base", None)
+        layers.append(raw)
+        if base is None:
+            break
+        if not isinstance(base, str) or not base:
+            raise ConfigError(f"{path}: base={base!r}: expected the path of another preset, e.g. base: temporal.yaml")
+        parent = path.parent / base
+        if not parent.is_file():
+            raise ConfigError(f"{path}: base {base!r} not found (looked for {parent})")
+        path = parent
+    merged: dict[str, Any] = {}
+    for layer in reversed(layers):
+        merged = _merge(merged, layer)
+    return merged, [Path(p) for p in chain]
+
+
+def _merge(base: Mapping[str, Any], change: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in change.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def config_to_dict(cfg: Any) -> dict[str, Any]:
     out = {}
     for f in dataclasses.fields(cfg):
         v = getattr(cfg, f.name)
+        if isinstance(cfg, EnvConfig) and f.name == "kwargs":
+            out[f.name] = cfg.kwargs_dict
+            continue
         out[f.name] = config_to_dict(v) if dataclasses.is_dataclass(v) else (list(v) if isinstance(v, tuple) else v)
     return out
 

@@ -14,21 +14,14 @@ import jax
 import numpy as np
 import yaml
 
+from envs.contract import episode_metrics_of
 from jaxphase.checkpoint import Checkpoints
-from jaxphase.config import OFFPOLICY_METHODS, ConfigError, TrainConfig, config_from_dict, config_to_dict
+from jaxphase import method_record
+from jaxphase.config import ConfigError, TrainConfig, config_from_dict, config_to_dict
 from jaxphase.logs import RunLog, read_metrics
 from jaxphase.plots import learning_curve
-from jaxphase.ppo.train import make_train
-
-
-def make_trainer(cfg: TrainConfig, demonstrations=None):
-    """The trainer of `cfg.method`: PPO's loop (ppo, temporal, reward) or the off-policy one (her_demos, sail).
-    Both give init_seeds / chunk_shared / algorithm.shared, which is all this driver uses."""
-    if cfg.method in OFFPOLICY_METHODS:
-        from jaxphase.offpolicy.train import make_train as make_offpolicy
-
-        return make_offpolicy(cfg)
-    return make_train(cfg, demonstrations=demonstrations)
+from jaxphase.onpolicy.train import make_train
+from jaxphase.runs import make_trainer, run_demonstrations, seed_keys  # noqa: F401 (make_trainer: the driver's API too)
 
 
 class TrainingDiverged(RuntimeError):
@@ -49,20 +42,16 @@ class RunResult:
     demonstrator_score: float | None = None  # temporal phasing: the demonstrator on the same protocol
 
 
-def _summary_key(cfg: TrainConfig) -> str:
-    if cfg.env.name.startswith("fetch-"):
-        return "step_success"  # the paper's Fetch score: the share of steps at the goal
-    return "episode_success" if cfg.env.name == "pyflags-reach" else "episode_score"
-
-
 def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_progress: bool = True,
-                 init_from: str | Path | None = None) -> RunResult | None:
+                 init_from: str | Path | None = None, env=None, demonstrator=None) -> RunResult | None:
     """Train `cfg` into `out` (config, logs, checkpoints, plot, summary). `init_from`: a run directory whose
     newest train state this run starts from (`jaxphase.stages`); with a `pretrain:` block the warm start on
     the demonstrations runs first (`jaxphase.pretrain`). Either way the starting state is checkpoint 0, so a
     `resume` never repeats them. The run is split over `cfg.run.devices` devices (`jaxphase.sharding`), and
     over several processes when the environment starts `jax.distributed` (`jaxphase.multihost`): there
-    process 0 writes everything and returns the result, the others return None."""
+    process 0 writes everything and returns the result, the others return None. `env`, `demonstrator`: your
+    own Brax-API env and `envs.contract.Demonstrator` (Python only: the run's config.yaml cannot name them, so
+    `jaxphase evaluate` and `--resume` from the command line need an `env.entry_point` instead)."""
     from jaxphase import multihost, sharding
 
     multihost.initialize()
@@ -76,7 +65,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
         previous = config_from_dict(yaml.safe_load(stored.read_text()))
         if _identity(previous) != _identity(cfg):
             raise ConfigError(f"--resume: the config differs from the one in {stored}; resume with the same config")
-    if init_from is not None and cfg.method in OFFPOLICY_METHODS:
+    if init_from is not None and method_record.is_off_policy(cfg.method):
         raise ConfigError(f"--init-from: not available for method={cfg.method} (it starts from its demonstration "
                           f"buffer); train it from scratch")
     mesh = sharding.make_mesh(cfg)
@@ -87,20 +76,21 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     if mesh.devices > 1:
         say(f"training on {mesh.describe()}")
 
-    trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, out) if resume else None)
+    trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, out) if resume else None, env=env,
+                           demonstrator=demonstrator)
     if primary and trainer.demonstrations is not None and not (out / "demonstrations.npz").exists():
         from jaxphase.reward.demonstrations import save
 
         save(trainer.demonstrations, out / "demonstrations.npz")  # what the discriminator was trained against
     # as NumPy: the same host value on every process, which jit places by the shardings below
-    keys = np.asarray(jax.random.split(jax.random.PRNGKey(cfg.run.seed), cfg.run.seeds))
+    keys = np.asarray(seed_keys(cfg.run.seed, cfg.run.seeds))
     state_sharding = mesh.state_sharding(jax.eval_shape(trainer.init_seeds, keys))
     state = jax.jit(trainer.init_seeds, out_shardings=state_sharding)(keys)
     # One copy of the shared arrays (reward phasing's demonstrations) for all seeds, not one per seed.
     shared = sharding.put(trainer.algorithm.shared, jax.tree.map(lambda _: mesh.replicated, trainer.algorithm.shared))
     chunk = mesh.over_seeds(trainer.chunk_shared, state_sharding, cfg.run.seed_batching)
     ckpts = Checkpoints(out / "checkpoints", keep=cfg.run.keep_checkpoints)
-    log = RunLog(out, resume) if primary else None
+    log = RunLog(out, resume, method_record.get(cfg.method).log_metrics) if primary else None
 
     done_chunks, restored, wall_before = 0, None, 0.0
     if resume:
@@ -124,7 +114,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     batch = cfg.steps_per_iteration
     total = n_chunks * per_chunk * batch
     bar = _progress(total, done_chunks * per_chunk * batch, show_progress and primary)
-    key = _summary_key(cfg)
+    key = episode_metrics_of(trainer.env).headline
     start = time.perf_counter()
     sps = math.nan
     try:
@@ -158,20 +148,22 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     metrics = read_metrics(out / "metrics.csv")
     title = f"{cfg.env.name} / {cfg.method}: {_label(key)}"
     demo = None
-    if cfg.method == "temporal":  # the line the policy must pass, measured on the training protocol
+    record = method_record.get(cfg.method)
+    if record.reports_demonstrator:  # the line the policy must pass, measured on the training protocol
         from jaxphase.evaluate import demonstrator_score
 
-        demo = demonstrator_score(cfg, episodes=16 * cfg.run.eval_episodes)[0]
+        demo = demonstrator_score(cfg, episodes=16 * cfg.run.eval_episodes, env=trainer.env,
+                                  demonstrator=trainer.demonstrator)[0]
     plot = learning_curve(metrics, out / "learning_curve.png", key, title,
-                          secondary="beta" if cfg.method in ("temporal", "reward") else
+                          secondary="beta" if record.phased else
                           # HER's Fetch target is the episode's final success; the first panel is per step
-                          "episode_success" if cfg.method in OFFPOLICY_METHODS and key == "step_success" else None,
+                          "episode_success" if record.trainer == "off_policy" and key == "step_success" else None,
                           reference=None if demo is None else (demo, f"demonstrator ({demo:+.2f})"))
     result = RunResult(out, int(metrics["iteration"].max()), int(metrics["env_steps"].max()),
                        latest_finished(metrics, "episode_return"), latest_finished(metrics, "episode_score"),
                        latest_finished(metrics, "episode_success"), plot, sps,
                        {k: latest_finished_per_seed(metrics, k) for k in ("episode_return", "episode_score", "episode_success")
-                        + (("beta",) if cfg.method in ("temporal", "reward") else ())},
+                        + (("beta",) if record.phased else ())},
                        demo)
     (out / "summary.json").write_text(json.dumps({k: str(v) if isinstance(v, Path) else v
                                                   for k, v in dataclasses.asdict(result).items()}, indent=1))
@@ -222,7 +214,7 @@ def prepare_start(cfg: TrainConfig, trainer, state, out: Path, init_from: str | 
 
 def pretrain_demonstrations(cfg: TrainConfig, trainer):
     """The demonstrations a non-reward run pretrains on (`reward.demo_file`, else collected)."""
-    from jaxphase.ppo.train import demonstrations_for
+    from jaxphase.onpolicy.train import demonstrations_for
 
     return demonstrations_for(cfg, trainer.env, trainer.action_spec)
 
@@ -243,7 +235,7 @@ def run_pretrain(cfg: TrainConfig, out: str | Path, show_progress: bool = True) 
 
         save(trainer.demonstrations, out / "demonstrations.npz")
     say = (lambda msg: print(msg, file=sys.stderr)) if show_progress else (lambda msg: None)
-    state = jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(cfg.run.seed), cfg.run.seeds))
+    state = jax.jit(trainer.init_seeds)(seed_keys(cfg.run.seed, cfg.run.seeds))
     state = prepare_start(cfg, trainer, state, out, None, say)
     ckpts = Checkpoints(out / "checkpoints", keep=cfg.run.keep_checkpoints)
     try:
@@ -251,16 +243,6 @@ def run_pretrain(cfg: TrainConfig, out: str | Path, show_progress: bool = True) 
     finally:
         ckpts.close()
     return json.loads((out / "pretrain.json").read_text())
-
-
-def run_demonstrations(cfg: TrainConfig, out: Path):
-    """The demonstrations a reward-phasing run in `out` trained against (None: not such a run, or none saved)."""
-    path = Path(out) / "demonstrations.npz"
-    if cfg.method != "reward" or not path.is_file():
-        return None
-    from jaxphase.reward.demonstrations import load
-
-    return load(path, cfg.env.name)
 
 
 def latest_finished_per_seed(metrics: dict, key: str) -> list[float]:

@@ -12,8 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 import yaml
 
-from jaxphase import distributions
-from jaxphase.checkpoint import Checkpoints
+from envs.contract import demonstrator_of, episode_metrics_of
 from jaxphase.config import ConfigError, TrainConfig, config_from_dict
 from jaxphase.envs_registry import make_env
 
@@ -47,16 +46,11 @@ def evaluate_policy(trainer, model, episodes: int = 8, seed: int = 0, video: str
     """Play `episodes` full episodes with the policy `model` = (params, obs_stats): its mode, or with `sample`
     actions drawn as in training (what a phased policy's scores in docs/results.md are measured with). For
     an off-policy run (`jaxphase.offpolicy`) `model` is its seed's train state and the actor is deterministic."""
-    env, spec, horizon = trainer.env, trainer.action_spec, env_horizon(trainer)
-    offpolicy = hasattr(trainer, "act")
+    env, horizon = trainer.env, env_horizon(trainer)
+    contract = episode_metrics_of(env)
 
     def act(obs, k):
-        if offpolicy:
-            return trainer.act(model, obs)
-        means, log_std, logits, _ = trainer.apply(model, obs)
-        action = (distributions.sample(k, means, log_std, logits) if sample
-                  else distributions.mode(means, log_std, logits))
-        return distributions.to_env(action, spec)
+        return trainer.act_with(model, obs, k, sample)
 
     def episode(key):
         s = env.reset(key)
@@ -65,9 +59,9 @@ def evaluate_policy(trainer, model, episodes: int = 8, seed: int = 0, video: str
             s, done = carry
             nxt = env.step(s, act(s.obs, k))
             alive = 1.0 - done
-            m, zero = nxt.metrics, jnp.zeros(())
-            out = (nxt.reward * alive, (m.get("blue_captures", zero) - m.get("red_captures", zero)) * alive,
-                   m.get("step_success", m.get("success", zero)) * alive, nxt.pipeline_state)
+            m = nxt.metrics
+            out = (nxt.reward * alive, contract.step_score(nxt.reward, m) * alive,
+                   contract.step_success(nxt.reward, m) * alive, nxt.pipeline_state)
             return (nxt, jnp.maximum(done, nxt.done)), out
 
         _, (r, score, success, games) = jax.lax.scan(body, (s, jnp.zeros(())),
@@ -96,18 +90,15 @@ def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | Non
         cfg = config_from_dict(yaml.safe_load(cfg_path.read_text()))
     except ConfigError as err:
         raise EvalError(f"{cfg_path}: {err}") from None
-    from jaxphase.driver import run_demonstrations
-
-    from jaxphase.driver import make_trainer
+    from jaxphase.runs import make_trainer, restore_latest, run_demonstrations
 
     trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, run))
-    like = jax.eval_shape(trainer.init_seeds, jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
-    restored = Checkpoints(run / "checkpoints").restore_latest(like)
+    restored = restore_latest(run, cfg, trainer)
     if restored is None:
         raise EvalError(f"{run}: no checkpoint to evaluate")
     step, state = restored
     seed0 = lambda tree: jax.tree.map(lambda x: x[0], tree)
-    model = seed0(state) if hasattr(trainer, "act") else seed0((state.params, state.obs_stats))
+    model = seed0(trainer.policy_model(state))
     result = evaluate_policy(trainer, model, episodes, seed, video, sample)
     result.checkpoint = step
     return result
@@ -119,36 +110,51 @@ def env_horizon(trainer) -> int:
 
 
 def game_score(env, act, horizon: int, key: jax.Array) -> jax.Array:
-    """Captures minus conceded over one `horizon`-step episode of `env` with blue playing
-    `act(state, key) -> env action` (jittable, vmappable over keys)."""
+    """The episode score (the env's `EpisodeMetrics`: PyFlags' captures minus conceded) over one
+    `horizon`-step episode of `env` played by `act(state, key) -> env action` (jittable, vmappable over keys)."""
     k_reset, k_play = jax.random.split(key)
+    contract = episode_metrics_of(env)
 
     def body(s, k):
         nxt = env.step(s, act(s, k))
-        return nxt, nxt.metrics["blue_captures"] - nxt.metrics["red_captures"]
+        return nxt, contract.step_score(nxt.reward, nxt.metrics)
 
     _, score = jax.lax.scan(body, env.reset(k_reset), jax.random.split(k_play, horizon))
     return score.sum()
 
 
-def demonstrator_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tuple[float, float]:
-    """Mean and standard error of the game score of the eps-noisy rule player (the demonstrator) as blue,
-    over `episodes` episodes of the training protocol (same env, horizon, opponent and noise)."""
+def demonstrator_score(cfg: TrainConfig, episodes: int, seed: int = 12345, env=None,
+                       demonstrator=None) -> tuple[float, float]:
+    """Mean and standard error of the episode score of the eps-noisy rule player (the demonstrator; PyFlags:
+    as blue) over `episodes` episodes of the training protocol (same env, horizon, opponent and noise).
+    `env`, `demonstrator`: a trainer's own (default: the env `cfg.env` names and its demonstrator)."""
     t = cfg.temporal
-    return _player_score(cfg, lambda env: lambda s, k: env.demonstrator(s, k, t.demo_noise, t.demo_jitter)[0],
-                         episodes, seed)
+    given = (lambda _: _act_only(demonstrator)) if demonstrator is not None else None
+    per_step = t.demo_noise_mode == "per_step"  # the player temporal phasing mixes with (Fetch's presets: per step)
+    return _player_score(cfg, given or (lambda e: _act_only(demonstrator_of(e, noise=t.demo_noise, jitter=t.demo_jitter,
+                                                                            per_step=per_step))),
+                         episodes, seed, env)
+
+
+def _act_only(demonstrator):
+    return lambda s, k: demonstrator.act(s, k)[0]
+
+
+def _label_only(demonstrator):
+    return lambda s, _: demonstrator.label(s)
 
 
 def rule_score(cfg: TrainConfig, episodes: int, seed: int = 12345) -> tuple[float, float]:
     """Mean and standard error of the game score of the clean rule player (no noise) as blue on the training
     protocol: the level a policy must pass to do better than the rule it learned from."""
-    return _player_score(cfg, lambda env: lambda s, _: env.rule_action(s), episodes, seed)
+    return _player_score(cfg, lambda env: _label_only(demonstrator_of(env, noise=0.0, label="rule")), episodes, seed)
 
 
-def _player_score(cfg: TrainConfig, player, episodes: int, seed: int) -> tuple[float, float]:
-    """Mean and standard error of the game score of `player(env)` (a jittable act(state, key)) as blue."""
-    env, _ = make_env(cfg.env)
+def _player_score(cfg: TrainConfig, player, episodes: int, seed: int, env=None) -> tuple[float, float]:
+    """Mean and standard error of the episode score of `player(env)` (a jittable act(state, key))."""
+    if env is None:
+        env, _ = make_env(cfg.env)
     act = player(env)
     keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
-    scores = np.asarray(jax.jit(jax.vmap(lambda k: game_score(env, act, cfg.env.horizon, k)))(keys))
+    scores = np.asarray(jax.jit(jax.vmap(lambda k: game_score(env, act, env.horizon, k)))(keys))
     return float(scores.mean()), float(scores.std(ddof=1) / math.sqrt(episodes))

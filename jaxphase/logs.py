@@ -24,11 +24,13 @@ COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", 
 
 
 class RunLog:
-    def __init__(self, out: Path, resume: bool):
+    def __init__(self, out: Path, resume: bool, extra_columns: tuple[str, ...] = ()):
+        """`extra_columns`: metrics of a method of your own (`MethodRecord.log_metrics`), logged before wall_s."""
+        self.columns = COLUMNS[:-1] + tuple(c for c in extra_columns if c not in COLUMNS) + COLUMNS[-1:]
         self.path = out / "metrics.csv"
         fresh = not (resume and self.path.exists())
         self._file = self.path.open("w" if fresh else "a", newline="")
-        self._csv = csv.DictWriter(self._file, fieldnames=COLUMNS)
+        self._csv = csv.DictWriter(self._file, fieldnames=self.columns)
         if fresh:
             self._csv.writeheader()
         from tensorboardX import SummaryWriter
@@ -41,11 +43,11 @@ class RunLog:
         self._file.close()
         rows = [r for r in csv.DictReader(self.path.open()) if int(r["iteration"]) <= iteration]
         with self.path.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=COLUMNS)
+            w = csv.DictWriter(f, fieldnames=self.columns)
             w.writeheader()
             w.writerows(rows)
         self._file = self.path.open("a", newline="")
-        self._csv = csv.DictWriter(self._file, fieldnames=COLUMNS)
+        self._csv = csv.DictWriter(self._file, fieldnames=self.columns)
         return max((float(r["wall_s"]) for r in rows if r.get("wall_s")), default=0.0)
 
     def write(self, first_iteration: int, batch: int, metrics: dict, wall_s: float) -> None:
@@ -54,7 +56,7 @@ class RunLog:
         for j in range(iters):
             it = first_iteration + j + 1
             for s in range(seeds):
-                row = {k: float(metrics[k][s, j]) for k in COLUMNS if k in metrics}
+                row = {k: float(metrics[k][s, j]) for k in self.columns if k in metrics}
                 self._csv.writerow({"iteration": it, "env_steps": it * batch, "seed": s, "wall_s": round(wall_s, 3),
                                     **row})
             for k in ("episode_return", "episode_score", "episode_success", "loss", "entropy", "approx_kl", "beta",
@@ -76,4 +78,8 @@ class RunLog:
 def read_metrics(path: Path) -> dict[str, np.ndarray]:
     rows = list(csv.DictReader(Path(path).open()))
     # Columns a run of an older version did not write read as NaN.
-    return {k: np.array([float(r[k]) if r.get(k) not in ("", None) else np.nan for r in rows]) for k in COLUMNS if rows}
+    if not rows:
+        return {}
+    # and the columns a method of your own added (after ours, before wall_s)
+    columns = COLUMNS + tuple(k for k in rows[0] if k not in COLUMNS)
+    return {k: np.array([float(r[k]) if r.get(k) not in ("", None) else np.nan for r in rows]) for k in columns}

@@ -29,6 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from envs.contract import demonstrator_of, episode_metrics_of
 from jaxphase import distributions
 from jaxphase.config import ConfigError, PretrainConfig
 from jaxphase.normalization import RunningStats
@@ -107,6 +108,14 @@ def make_pretrain(trainer: Any, demos: Any, cfg: PretrainConfig, key: jax.Array)
     tc = trainer.config
     env, spec = trainer.env, trainer.action_spec
     horizon = env.horizon
+    contract = episode_metrics_of(env)
+    rule_label = None
+    if cfg.dagger_rounds:  # DAgger labels the clone's states with the rule: a demonstrator you can query
+        demonstrator = getattr(trainer, "demonstrator", None) or demonstrator_of(env, noise=0.0, label="rule")
+        if demonstrator.label is None:
+            raise ConfigError("pretrain.dagger_rounds > 0 labels the clone's states with the rule's clean action, but "
+                             "the demonstrator has no label (act only): set pretrain.dagger_rounds=0")
+        rule_label = demonstrator.label
     train, held = demo_dataset(demos, tc.ppo.gamma, cfg.holdout, key)
     n0 = train["obs"].shape[0]
     per_round = cfg.dagger_episodes * horizon
@@ -152,9 +161,9 @@ def make_pretrain(trainer: Any, demos: Any, cfg: PretrainConfig, key: jax.Array)
         def episode(k_ep):
             def body(s, k_step):
                 means, log_std, logits = policy_fn(model, s.obs)
-                rule = env.demonstrator(s, k_step, 0.0, 0.0)[0]
+                rule = rule_label(s)
                 nxt = env.step(s, distributions.to_env(distributions.mode(means, log_std, logits), spec))
-                success = nxt.metrics.get("step_success", nxt.metrics.get("success", jnp.zeros(())))
+                success = contract.step_success(nxt.reward, nxt.metrics)
                 return nxt, (s.obs, distributions.from_env(rule, spec), success)
 
             return jax.lax.scan(body, env.reset(k_ep), jax.random.split(jax.random.fold_in(k_ep, 1), horizon))[1]

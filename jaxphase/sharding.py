@@ -29,7 +29,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec as P
 
-from jaxphase.config import OFFPOLICY_METHODS, ConfigError, TrainConfig
+from jaxphase import method_record
+from jaxphase.config import ConfigError, TrainConfig
 
 SEEDS, ENVS = "seeds", "envs"
 
@@ -146,7 +147,7 @@ def resolve_devices(cfg: TrainConfig, available: int | None = None) -> tuple[int
     requested = cfg.run.devices
     seeds = cfg.run.seeds
     fetch = cfg.env.name.startswith("fetch-")
-    offpolicy = cfg.method in OFFPOLICY_METHODS
+    offpolicy = method_record.is_off_policy(cfg.method)
     num_envs = 0 if offpolicy else cfg.ppo.num_envs
     whole_seeds = offpolicy or cfg.run.seed_batching == "map"  # a seed's envs stay on one device
 
@@ -185,7 +186,7 @@ def make_mesh(cfg: TrainConfig) -> TrainMesh:
     """The run's mesh over the first `run.devices` global devices (see `resolve_devices`)."""
     s, e = resolve_devices(cfg)
     devices = np.asarray(jax.devices()[: s * e]).reshape(s, e)
-    offpolicy = cfg.method in OFFPOLICY_METHODS
+    offpolicy = method_record.is_off_policy(cfg.method)
     return TrainMesh(Mesh(devices, (SEEDS, ENVS)), 0 if offpolicy else cfg.ppo.num_envs)
 
 

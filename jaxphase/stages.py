@@ -19,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import yaml
 
+from jaxphase import method_record
 from jaxphase.config import ConfigError, TrainConfig, config_from_dict
 
 CARRIED = ("params", "opt_state", "obs_stats", "env_state", "episodes", "rng")
@@ -26,9 +27,8 @@ CARRIED = ("params", "opt_state", "obs_stats", "env_state", "episodes", "rng")
 
 def load_run(run: str | Path) -> tuple[TrainConfig, Any, int]:
     """(config, batched train state, checkpoint step) of a run directory's newest valid checkpoint."""
-    from jaxphase.checkpoint import Checkpoints
-    from jaxphase.driver import run_demonstrations
-    from jaxphase.ppo.train import make_train
+    from jaxphase.onpolicy.train import make_train
+    from jaxphase.runs import restore_latest, run_demonstrations
 
     run = Path(run)
     cfg_path = run / "config.yaml"
@@ -40,12 +40,7 @@ def load_run(run: str | Path) -> tuple[TrainConfig, Any, int]:
     except ConfigError as err:
         raise ConfigError(f"--init-from {cfg_path}: {err}") from None
     trainer = make_train(cfg, demonstrations=run_demonstrations(cfg, run))
-    like = jax.eval_shape(trainer.init_seeds, jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
-    ckpts = Checkpoints(run / "checkpoints")
-    try:
-        restored = ckpts.restore_latest(like)
-    finally:
-        ckpts.close()
+    restored = restore_latest(run, cfg, trainer)
     if restored is None:
         raise ConfigError(f"--init-from {str(run)!r}: no checkpoint in {run / 'checkpoints'}")
     step, state = restored
@@ -59,11 +54,11 @@ def _check_compatible(src: TrainConfig, dst: TrainConfig, run: Path) -> None:
     if src.network != dst.network:
         raise ConfigError(f"--init-from {str(run)!r}: its network ({src.network}) differs from this config's "
                           f"({dst.network}); the parameters cannot be carried over")
-    from jaxphase.methods import INTRINSIC_VALUE_METHODS
-
-    if (src.method in INTRINSIC_VALUE_METHODS) != (dst.method in INTRINSIC_VALUE_METHODS):
+    src_record, dst_record = method_record.get(src.method), method_record.get(dst.method)
+    if src_record.intrinsic_value != dst_record.intrinsic_value:
+        with_head = ", ".join(r.name for r in method_record.records() if r.intrinsic_value)
         raise ConfigError(f"--init-from {str(run)!r}: method {src.method} there, {dst.method} here: one network has "
-                          f"an intrinsic value head ({', '.join(INTRINSIC_VALUE_METHODS)}) and the other not; the "
+                          f"an intrinsic value head ({with_head}) and the other not; the "
                           f"parameters cannot be carried over")
     if src.ppo.num_envs != dst.ppo.num_envs:
         raise ConfigError(f"--init-from {str(run)!r}: ppo.num_envs {src.ppo.num_envs} there, {dst.ppo.num_envs} "
@@ -71,15 +66,16 @@ def _check_compatible(src: TrainConfig, dst: TrainConfig, run: Path) -> None:
     if src.run.seeds != dst.run.seeds and src.run.seeds != 1:
         raise ConfigError(f"--init-from {str(run)!r}: {src.run.seeds} seeds there, run.seeds={dst.run.seeds} here "
                           f"(allowed: the same count, or a 1-seed source given to every seed)")
-    if src.reward.disc_hidden != dst.reward.disc_hidden and src.method == dst.method == "reward":
-        raise ConfigError(f"--init-from {str(run)!r}: reward.disc_hidden {list(src.reward.disc_hidden)} there, "
-                          f"{list(dst.reward.disc_hidden)} here")
+    if src.method == dst.method and dst_record.check_init_from is not None:
+        differs = dst_record.check_init_from(src, dst)
+        if differs:
+            raise ConfigError(f"--init-from {str(run)!r}: {differs}")
 
 
 def initialise_from(state: Any, cfg: TrainConfig, run: str | Path) -> tuple[Any, dict]:
     """`state` (the new run's fresh, batched train state) with the carried parts of `run`'s newest checkpoint;
     and a note of what was taken (for the run directory's `init_from.json`)."""
-    from jaxphase.ppo.train import with_learning_rate
+    from jaxphase.onpolicy.train import with_learning_rate
 
     run = Path(run)
     src_cfg, src, step = load_run(run)
@@ -92,10 +88,10 @@ def initialise_from(state: Any, cfg: TrainConfig, run: str | Path) -> tuple[Any,
     carried["opt_state"] = jax.vmap(with_learning_rate)(carried["opt_state"], lr)
     new = state.replace(**carried)
     taken = list(CARRIED)
-    if src_cfg.method == cfg.method == "reward":
-        new = new.replace(schedule=new.schedule.replace(disc_params=src.schedule.disc_params,
-                                                        disc_opt_state=src.schedule.disc_opt_state))
-        taken += ["disc_params", "disc_opt_state"]
+    carried_schedule = method_record.get(cfg.method).carried_schedule if src_cfg.method == cfg.method else ()
+    if carried_schedule:  # e.g. reward phasing's discriminator, trained in the earlier stage
+        new = new.replace(schedule=new.schedule.replace(**{k: getattr(src.schedule, k) for k in carried_schedule}))
+        taken += list(carried_schedule)
     # dtypes and shapes exactly as a fresh state's, so the jitted chunk is the same program
     new = jax.tree.map(lambda a, b: jnp.asarray(a, dtype=np.asarray(b).dtype).reshape(np.shape(b)), new, state)
     return new, {"init_from": str(run), "checkpoint": step, "method": src_cfg.method, "taken": taken,

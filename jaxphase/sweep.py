@@ -7,7 +7,7 @@ tracers, vmapped over the points (outer) and over the seeds (inner): one compile
 whole grid. Every point uses the same per-seed keys as `jaxphase train` (`split(PRNGKey(run.seed), seeds)`),
 so point p's seed s is the single run of point p's config with that seed (tests/test_sweep.py).
 
-Only float keys that the loop reads as numbers can vary inside jit (`SWEEPABLE`); keys that set array shapes
+Only float keys that the loop reads as numbers can vary inside jit (`sweepable_table`); keys that set array shapes
 (network widths, num_envs, unroll_length, minibatches, the horizon, ...), choose code paths (strings, bools,
 `temporal.reward_scale`) or act before the program (the demonstrations' settings, seeds) are refused with a
 one-line message (`ConfigError`, exit code 2 from the CLI), as is a key whose value the loop turns into
@@ -32,46 +32,26 @@ import jax.numpy as jnp
 import numpy as np
 import yaml
 
-from jaxphase.config import OFFPOLICY_METHODS, ConfigError, TrainConfig, config_from_dict, config_to_dict
+from envs.contract import episode_metrics_of
+from jaxphase import method_record
+from jaxphase.runs import seed_keys
+from jaxphase.config import ConfigError, TrainConfig, config_from_dict, config_to_dict
 
-PPO_LOOP = ("ppo", "temporal", "reward", "rnd")
+# The keys of PPO's loop that can vary inside one program, for every on-policy method; each method's record adds
+# its own (`MethodRecord.sweepable`). Each is traced by tests/test_sweep.py under every method that allows it.
+ON_POLICY_KEYS = ("ppo.learning_rate", "ppo.ent_coef", "ppo.clip_eps", "ppo.vf_coef", "ppo.gamma", "ppo.gae_lambda",
+                  "ppo.max_grad_norm", "network.init_log_std")
 
-# The keys that can vary inside one program, and the methods whose loop reads them. Each is traced by
-# tests/test_sweep.py under every method named here.
-SWEEPABLE: dict[str, tuple[str, ...]] = {
-    "ppo.learning_rate": PPO_LOOP,
-    "ppo.ent_coef": PPO_LOOP,
-    "ppo.clip_eps": PPO_LOOP,
-    "ppo.vf_coef": PPO_LOOP,
-    "ppo.gamma": PPO_LOOP,
-    "ppo.gae_lambda": PPO_LOOP,
-    "ppo.max_grad_norm": PPO_LOOP,
-    "network.init_log_std": PPO_LOOP,
-    "temporal.demo_noise": ("temporal",),
-    "temporal.beta_init": ("temporal",),
-    "temporal.alpha": ("temporal",),
-    "temporal.threshold": ("temporal",),
-    "temporal.w_r_init": ("temporal",),
-    "temporal.w_r_min": ("temporal",),
-    "temporal.w_r_max": ("temporal",),
-    "temporal.imitation_coef": ("temporal",),
-    "temporal.awr_temperature": ("temporal",),
-    "temporal.awr_max_weight": ("temporal",),
-    "reward.alpha": ("reward",),
-    "reward.late_beta": ("reward",),
-    "reward.late_alpha": ("reward",),
-    "reward.late_learning_rate": ("reward",),
-    "reward.late_ent_coef": ("reward",),
-    "reward.w_init": ("reward",),
-    "reward.disc_learning_rate": ("reward",),
-    "reward.disc_label_smoothing": ("reward",),
-    "rnd.learning_rate": ("rnd",),
-    "rnd.update_proportion": ("rnd",),
-    "rnd.ext_coef": ("rnd",),
-    "rnd.int_coef": ("rnd",),
-    "rnd.gamma_int": ("rnd",),
-    "rnd.obs_clip": ("rnd",),
-}
+
+def sweepable_table() -> dict[str, tuple[str, ...]]:
+    """key -> the methods whose loop reads it as a number (the registered on-policy methods' records)."""
+    table: dict[str, tuple[str, ...]] = {}
+    for record in method_record.records():
+        if record.trainer == "on_policy":
+            for key in ON_POLICY_KEYS + tuple(record.sweepable):
+                table[key] = table.get(key, ()) + (record.name,)
+    return table
+
 
 # Float keys that are not sweepable, and why (the rest of the refusals follow from the key's type).
 _NOT_IN_JIT = {
@@ -85,7 +65,7 @@ _NOT_IN_JIT = {
 
 
 def sweepable_keys(method: str) -> list[str]:
-    return [k for k, methods in SWEEPABLE.items() if method in methods]
+    return [k for k, methods in sweepable_table().items() if method in methods]
 
 
 def _allowed(method: str) -> str:
@@ -107,8 +87,9 @@ def _field_type(key: str) -> Any:
 
 def check_key(key: str, method: str) -> None:
     """Refuse `key` for a sweep of `method` with a one-line reason and the keys that are allowed."""
-    if key in SWEEPABLE:
-        if method not in SWEEPABLE[key]:
+    table = sweepable_table()
+    if key in table:
+        if method not in table[key]:
             raise ConfigError(f"--grid {key}: has no effect with method={method}; {_allowed(method)}")
         return
     hint = _field_type(key)
@@ -179,9 +160,9 @@ class Grid:
 
 def make_grid(base: TrainConfig, grid: Mapping[str, Sequence[float]]) -> Grid:
     """Check every key (`check_key`) and every point's config (the normal config path), in order."""
-    if base.method in OFFPOLICY_METHODS:
+    if method_record.is_off_policy(base.method):
         raise ConfigError(f"sweep: method={base.method} runs on the off-policy trainer, which the sweep does not "
-                          f"support; methods: {', '.join(PPO_LOOP)}")
+                          f"support; methods: {', '.join(r.name for r in method_record.records() if r.trainer == 'on_policy')}")
     if base.run.devices > 1:
         raise ConfigError(f"run.devices={base.run.devices}: jaxphase sweep trains its points x seeds as one program "
                           f"on one device (its nested vmap is not sharded); allowed values: 0 or 1")
@@ -226,10 +207,11 @@ class Sweep:
     chunk: Callable
     shared: Any
     demonstrations: Any
+    headline: str = "episode_score"  # the env's headline metric (envs.contract.EpisodeMetrics)
 
 
 def make_sweep(grid: Grid, demonstrations: Any = None) -> Sweep:
-    from jaxphase.ppo.train import make_train
+    from jaxphase.onpolicy.train import make_train
 
     base = grid.configs[0]
     # Built once, concretely: the shapes, the demonstrations (reward phasing; none of their settings is
@@ -251,7 +233,8 @@ def make_sweep(grid: Grid, demonstrations: Any = None) -> Sweep:
 
         return jax.vmap(point, in_axes=(0, 0))(values, state)
 
-    return Sweep(grid, base, init, chunk, reference.algorithm.shared, demonstrations)
+    return Sweep(grid, base, init, chunk, reference.algorithm.shared, demonstrations,
+                 episode_metrics_of(reference.env).headline)
 
 
 def compile_sweep(sweep: Sweep, values: jax.Array, keys: jax.Array):
@@ -320,7 +303,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
     """Train every point of the grid x `seeds` (default run.seeds) as one program into `out`: config.yaml (the
     preset with --set, without the grid), sweep.json (the grid and the final figures), sweep.csv (a row per
     point, seed and iteration) and sweep.png (a curve per point, mean over seeds with the min..max band)."""
-    from jaxphase.driver import _progress, _summary_key
+    from jaxphase.driver import _progress
 
     seeds = seeds or base.run.seeds
     base = dataclasses.replace(base, run=dataclasses.replace(base.run, seeds=seeds))  # as config.yaml records it
@@ -333,7 +316,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
     cfg = sweep.base
     n_points = len(grid.points)
     values = jnp.asarray(grid.values)
-    keys = jax.random.split(jax.random.PRNGKey(cfg.run.seed), seeds)  # the driver's per-seed keys, every point
+    keys = seed_keys(cfg.run.seed, seeds)  # the driver's per-seed keys, every point
     say(f"sweep: {n_points} point(s) x {seeds} seed(s) of {cfg.method} on {cfg.env.name}, one program; compiling")
     t0 = time.perf_counter()
     init, chunk = compile_sweep(sweep, values, keys)
@@ -345,7 +328,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
     n_chunks = -(-cfg.iterations // per_chunk)
     batch = cfg.steps_per_iteration
     bar = _progress(n_chunks * per_chunk * batch * n_points * seeds, 0, show_progress, desc="sweep")
-    summary_key = _summary_key(cfg)
+    summary_key = sweep.headline
     history: dict[str, list[np.ndarray]] = {}
     columns = None
     start = time.perf_counter()
@@ -394,7 +377,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
     steps = (np.arange(full["loss"].shape[-1]) + 1) * batch
     from jaxphase.plots import sweep_curves
 
-    secondary = "beta" if cfg.method in ("temporal", "reward") and "beta" in full else None
+    secondary = "beta" if method_record.get(cfg.method).phased and "beta" in full else None
     plot = sweep_curves(steps, full, [grid.label(p) for p in range(n_points)], out / "sweep.png", summary_key,
                         f"{cfg.env.name} / {cfg.method}: sweep of {n_points} points x {seeds} seeds", secondary)
     points = []

@@ -31,7 +31,8 @@ def test_check_env_passes_on_the_gymnasium_views(env_id, kwargs):
     check_env(env.unwrapped, skip_render_check=True)
     obs, _ = env.reset(seed=3)
     again, _ = env.reset(seed=3)
-    np.testing.assert_array_equal(obs, again)
+    for k in (obs if isinstance(obs, dict) else [None]):  # Fetch: the goal env's Dict observation
+        np.testing.assert_array_equal(obs[k] if k else obs, again[k] if k else again)
     assert env.observation_space.contains(obs)
     env.close()
 
@@ -121,3 +122,72 @@ def test_sb3_adapter_reports_the_terminal_observation_and_the_time_limit():
     np.testing.assert_allclose(np.stack([i["terminal_observation"] for i in infos]), np.asarray(direct.obs),
                                rtol=1e-6, atol=1e-6)
     assert not np.array_equal(obs, np.asarray(direct.obs))
+
+
+# --- Fetch as a drop-in for gymnasium-robotics (issue 39) ------------------------------------------------
+@pytest.fixture(scope="module")
+def fetch_goal_env():
+    return gym.make("jaxphase/FetchPickAndPlace-v0", backend="mujoco")
+
+
+def test_fetch_ids_give_the_goal_env_interface(fetch_goal_env):
+    """A Dict observation (observation 25, achieved_goal 3, desired_goal 3) as gymnasium-robotics', the same
+    values as the flat view's, `info["is_success"]`, and compute_reward on batches equal to the step's reward."""
+    env = fetch_goal_env
+    assert isinstance(env.observation_space, gym.spaces.Dict)
+    assert {k: s.shape for k, s in env.observation_space.spaces.items()} == {
+        "observation": (25,), "achieved_goal": (3,), "desired_goal": (3,)}
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=5)
+    flat = gym.make("jaxphase/FetchPickAndPlace-v0", backend="mujoco", flat=True)
+    flat_obs, _ = flat.reset(seed=5)
+    assert flat.observation_space.shape == (31,)
+    np.testing.assert_array_equal(np.concatenate([obs["achieved_goal"], obs["desired_goal"], obs["observation"]]),
+                                  flat_obs)
+    rewards, achieved, desired = [], [], []
+    for t in range(3):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert "is_success" in info and info["is_success"] in (0.0, 1.0)
+        rewards.append(reward)
+        achieved.append(obs["achieved_goal"])
+        desired.append(obs["desired_goal"])
+    batch = env.unwrapped.compute_reward(np.stack(achieved), np.stack(desired), [{}] * 3)
+    assert batch.shape == (3,) and batch.dtype == np.float32
+    np.testing.assert_array_equal(batch, np.asarray(rewards, np.float32))
+    far = env.unwrapped.compute_reward(np.zeros((2, 4, 3)), np.ones((2, 4, 3)), None)
+    np.testing.assert_array_equal(far, -np.ones((2, 4), np.float32))  # gymnasium's -1 away from the goal
+    assert env.unwrapped.compute_reward(desired[0], desired[0], {}) == 0.0
+
+
+def test_fetch_vector_env_gives_dict_observations():
+    venv = gym.make_vec("jaxphase/FetchPickAndPlace-v0", num_envs=2, backend="mujoco")
+    obs, _ = venv.reset(seed=0)
+    assert obs["observation"].shape == (2, 25) and obs["desired_goal"].shape == (2, 3)
+    assert venv.observation_space["achieved_goal"].shape == (2, 3)
+    assert venv.compute_reward(obs["achieved_goal"], obs["desired_goal"]).shape == (2,)
+
+
+def test_sb3_ddpg_with_her_replay_buffer_trains_on_our_fetch(fetch_goal_env):
+    """SB3's HerReplayBuffer needs the Dict observation and compute_reward: what most people train Fetch with."""
+    from stable_baselines3 import DDPG, HerReplayBuffer
+
+    model = DDPG("MultiInputPolicy", fetch_goal_env, replay_buffer_class=HerReplayBuffer,
+                 replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
+                 learning_starts=100, batch_size=32, buffer_size=2000, policy_kwargs={"net_arch": [32, 32]},
+                 train_freq=50, gradient_steps=4, seed=0, verbose=0)
+    model.learn(total_timesteps=200)
+    assert model.replay_buffer.size() > 0 and model.num_timesteps == 200
+    sample = model.replay_buffer.sample(16)
+    assert set(sample.observations) == {"observation", "achieved_goal", "desired_goal"}
+    assert np.isin(sample.rewards.cpu().numpy(), [-1.0, 0.0]).all()
+
+
+def test_bench_sb3_her_measures_both_envs_side_by_side(monkeypatch):
+    from jaxphase.bench import sb3_her
+
+    monkeypatch.setattr(sb3_her, "SETTINGS", {**sb3_her.SETTINGS, "buffer_size": 2000, "learning_starts": 50,
+                                              "batch_size": 16, "policy_kwargs": {"net_arch": [16]}})
+    result = sb3_her.bench_sb3_her(steps=60, progress=None)
+    assert result["ours"]["steps"] == result["gymnasium_robotics"]["steps"] == 60
+    assert result["ratio"] == pytest.approx(result["ours"]["steps_per_s"] / result["gymnasium_robotics"]["steps_per_s"])
+    assert "ratio ours / gymnasium-robotics" in sb3_her.format_table(result)

@@ -11,7 +11,7 @@ import numpy as np
 from jaxphase.config import load_config
 from jaxphase.driver import run_training
 from jaxphase.evaluate import evaluate, evaluate_policy
-from jaxphase.ppo.train import make_train
+from jaxphase.onpolicy.train import make_train
 
 
 def test_ppo_solves_pyflags_reach_within_budget(tmp_path):

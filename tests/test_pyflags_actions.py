@@ -109,7 +109,7 @@ def test_ppo_trains_in_the_unit_action_space():
 
     from jaxphase.config import config_from_dict
     from jaxphase.distributions import UNIT3_ACTIONS
-    from jaxphase.ppo.train import make_train
+    from jaxphase.onpolicy.train import make_train
 
     cfg = config_from_dict({"env": {"name": "pyflags-reach", "horizon": 16, "action_space": "unit"},
                             "network": {"hidden": [8], "shared": False},

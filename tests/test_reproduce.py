@@ -189,7 +189,7 @@ def test_the_curriculum_rows_differ_from_our_default_tp_only_in_what_they_name()
 def test_every_curriculum_row_trains_one_iteration_at_smoke_size_with_finite_losses():
     import jax
 
-    from jaxphase.driver import make_trainer
+    from jaxphase.runs import make_trainer
     from jaxphase.reproduce.pyflags_temporal import method_config
 
     # BC then PPO trains in the smoke reproduction above (its pretrain path); these seven here

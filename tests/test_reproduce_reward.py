@@ -277,3 +277,19 @@ def test_budget_prefix_tells_a_prefix_from_a_different_run_and_exits_2_on_none(t
                      "b: 3 iterations, differs; final 10% of 3: 0.3500, 1.0000 (short) / 0.3000, 1.0000 (long)"]
     assert module.main([str(tmp_path / "short"), str(tmp_path / "nowhere")]) == 2
     assert "hold no run" in capsys.readouterr().err
+
+
+def test_rule_level_columns_by_hand():
+    """Fetch's training-time columns (issue 38) on hand-made curves: the share of updates below the rule
+    player's per-step success, and the env steps until the trailing mean over k updates first reaches it."""
+    from jaxphase.reproduce.fetch_reward import rule_level_columns
+
+    steps = np.arange(1, 7) * 100
+    early = {"success": np.asarray([0.1, 0.5, 0.5, 0.5, 0.5, 0.5]), "steps": steps}  # trailing mean of 2: 0.1, 0.3, 0.5
+    never = {"success": np.full(6, 0.2), "steps": steps}
+    out = rule_level_columns([early, never], level=0.4, k=2)
+    assert out["below_rule_share_per_seed"] == [1 / 6, 1.0]
+    assert out["below_rule_share"] == (1 / 6 + 1.0) / 2
+    assert out["steps_to_rule_per_seed"] == [300, None]
+    assert out["steps_to_rule"] is None  # half the seeds never got there: the median is "never"
+    assert rule_level_columns([early, early], 0.4, k=2)["steps_to_rule"] == 300.0

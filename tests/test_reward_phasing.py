@@ -17,7 +17,7 @@ import pytest
 from jaxphase import distributions
 from jaxphase.config import ConfigError, RewardConfig, PPOConfig, config_from_dict
 from jaxphase.envs_registry import make_env
-from jaxphase.ppo.train import make_optimizer, make_train, with_learning_rate
+from jaxphase.onpolicy.train import make_optimizer, make_train, with_learning_rate
 from jaxphase.reward import discriminator as irl
 from jaxphase.reward.algorithm import DISC_FIELDS
 from jaxphase.reward import schedule as phase
@@ -375,7 +375,7 @@ def test_relabelled_reward_is_what_gae_and_the_value_loss_see(monkeypatch):
     about 10 / (1 - gamma) and the value loss with them; without the hook, the same run is plain PPO."""
     import dataclasses
 
-    import jaxphase.ppo.train as train_module
+    import jaxphase.onpolicy.train as train_module
 
     cfg = config_from_dict({"env": PICK, "network": {"hidden": [16, 16], "shared": False},
                             "ppo": {"num_envs": 4, "unroll_length": 10, "num_minibatches": 1, "update_epochs": 1,

@@ -13,7 +13,7 @@ import pytest
 from jaxphase.cli import main
 from jaxphase.config import ConfigError, RewardConfig, config_from_dict
 from jaxphase.driver import run_pretrain, run_training
-from jaxphase.ppo.train import make_train
+from jaxphase.onpolicy.train import make_train
 from jaxphase.pretrain import pretrain_seeds, returns_to_go, split_episodes
 from jaxphase.reward import discriminator as irl
 from jaxphase.reward import schedule as phase
@@ -276,3 +276,43 @@ def test_disc_update_before_reward_trains_before_relabel_and_not_after():
     new_tr, _ = algo.relabel(trained, tr, model, jax.random.PRNGKey(2))
     old_tr, _ = algo.relabel(state.schedule, tr, model, jax.random.PRNGKey(2))
     assert not np.allclose(np.asarray(new_tr["reward"]), np.asarray(old_tr["reward"]))
+
+
+# --- reward.dense_until: the dense reward kept only until the sparse reward appears (issue 38) ----------------
+def test_dense_until_target_reward_stops_the_dense_reward_for_good_by_hand():
+    """w follows the schedule until the first rollout whose mean env reward reaches the level, then is 0 for
+    good, the discriminator stops (beta 1); the appendix's schedule keeps its three-leaf state."""
+    r = RewardConfig(w_init=1.0, alpha=0.1, update_every=1, late_phase=False, dense_until="target_reward",
+                     dense_until_level=0.3)
+    s, ws = phase.init_phase(r), []
+    for reward in [0.1, 0.29, 0.0, 0.3, 0.0, 0.0]:
+        s = phase.advance(phase.note_target_reward(s, jnp.float32(reward), r), r)
+        ws.append(float(phase.weight(s, r)))
+    np.testing.assert_allclose(ws, [0.9, 0.8, 0.7, 0.0, 0.0, 0.0], atol=1e-6)
+    assert int(s.updates) == 6 and bool(s.stopped)
+    plain = RewardConfig(w_init=1.0, alpha=0.1, update_every=1, late_phase=False)
+    assert len(jax.tree.leaves(phase.init_phase(plain))) == 3  # appendix runs' checkpoints keep their structure
+    assert phase.note_target_reward(phase.init_phase(plain), jnp.float32(9.0), plain) == phase.init_phase(plain)
+
+
+def test_dense_until_target_reward_reads_the_rollouts_env_reward_in_post_update():
+    cfg = _cfg(reward={"dense_until": "target_reward", "dense_until_level": 0.5, "w_init": 1.0}, run={"seeds": 1})
+    trainer = make_train(cfg)
+    algo = trainer.algorithm
+    state = trainer.init(jax.random.PRNGKey(0))
+    model, sched = (state.params, state.obs_stats), state.schedule
+    shape = (cfg.ppo.unroll_length, cfg.ppo.num_envs)
+    post = jax.jit(algo.post_update)
+    ws = []
+    for i, level in enumerate([0.0, 0.25, 0.75, 0.0]):  # the rollouts' mean env reward per step
+        tr = {"obs": jnp.zeros(shape + (31,)), "next_obs": jnp.zeros(shape + (31,)), "action": jnp.zeros(shape + (4,)),
+              "terminal": jnp.zeros(shape), "env_reward": jnp.full(shape, level)}
+        sched, met = post(sched, tr, model, jax.random.PRNGKey(i), algo.shared)
+        ws.append(float(phase.weight(sched.phase, cfg.reward)))
+    assert ws[:2] == [1.0, 1.0] and ws[2:] == [0.0, 0.0]  # update_every 1000: only the stop moves w
+    assert float(met["disc_active"]) == 0.0  # stopped at beta 1: the discriminator no longer trains
+
+
+def test_dense_until_is_checked_by_name():
+    with pytest.raises(ConfigError, match="reward.dense_until"):
+        _cfg(reward={"dense_until": "sparse"})

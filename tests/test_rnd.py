@@ -18,7 +18,7 @@ from jaxphase.cli import main
 from jaxphase.config import ConfigError, NetworkConfig, config_from_dict
 from jaxphase.networks import ActorCritic
 from jaxphase.normalization import RunningStats
-from jaxphase.ppo.train import make_train
+from jaxphase.onpolicy.train import make_train
 from jaxphase.rnd import bonus
 from jaxphase.rnd.networks import FeatureNet
 

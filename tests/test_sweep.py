@@ -19,7 +19,7 @@ import yaml
 from jaxphase import sweep as sweep_mod
 from jaxphase.cli import main
 from jaxphase.config import ConfigError, config_from_dict, config_to_dict
-from jaxphase.ppo.train import make_train
+from jaxphase.onpolicy.train import make_train
 
 TINY = {
     "method": "temporal",
@@ -182,7 +182,8 @@ def test_an_offpolicy_method_is_refused():
 
 def test_a_key_the_loop_uses_as_a_python_value_is_refused_while_tracing(monkeypatch):
     """A key outside the allow-list that reaches Python control flow: ConcretizationTypeError, named."""
-    monkeypatch.setitem(sweep_mod.SWEEPABLE, "temporal.reward_scale", ("temporal",))
+    table = {**sweep_mod.sweepable_table(), "temporal.reward_scale": ("temporal",)}
+    monkeypatch.setattr(sweep_mod, "sweepable_table", lambda: table)
     grid = sweep_mod.make_grid(config_from_dict(TINY), {"ppo.ent_coef": [0.01], "temporal.reward_scale": [1.0, 100.0]})
     sweep = sweep_mod.make_sweep(grid)
     with pytest.raises(ConfigError, match=r"--grid temporal.reward_scale: .*Python value"):
@@ -211,7 +212,7 @@ def test_every_allowed_key_traces_under_its_methods(method):
     chunk; the chunk's outputs have a (points, seeds, iterations) lead."""
     base = TRACE_BASE[method]
     keys = sweep_mod.sweepable_keys(method)
-    assert keys and all(method in sweep_mod.SWEEPABLE[k] for k in keys)
+    assert keys and all(method in sweep_mod.sweepable_table()[k] for k in keys)
     grid = sweep_mod.make_grid(base, {k: [float(getattr(getattr(base, k.split(".")[0]), k.split(".")[1]))] for k in keys})
     sweep = sweep_mod.make_sweep(grid, _placeholder_demonstrations() if method == "reward" else None)
     values = jnp.asarray(grid.values)

@@ -13,7 +13,7 @@ from envs.pyflags.env import brax_training
 from jaxphase.config import LOG_Z_SIGN, TemporalConfig, config_from_dict
 from jaxphase.ppo.losses import ppo_loss
 from jaxphase.ppo.rollout import make_rollout
-from jaxphase.ppo.train import make_train
+from jaxphase.onpolicy.train import make_train
 from jaxphase.temporal import schedule as phase
 from jaxphase.temporal.losses import temporal_loss
 from jaxphase.temporal.mixing import rl_control

@@ -20,7 +20,7 @@ import yaml
 from jaxphase.checkpoint import Checkpoints
 from jaxphase.config import config_from_dict
 from jaxphase.driver import TrainingDiverged, run_training
-from jaxphase.ppo.train import make_train
+from jaxphase.onpolicy.train import make_train
 
 TINY = {
     "env": {"name": "pyflags-reach", "horizon": 48},

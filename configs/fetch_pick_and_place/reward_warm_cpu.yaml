@@ -8,60 +8,12 @@
 #     states, 1,500 more steps each). Pilot (docs/results.md, "The warm start"): BC alone plays at the zero-action
 #     floor (per-step success 0.03-0.05, held-out action MSE 0.004-0.006); DAgger raises the clone to 0.35-0.39
 #     (the rule player: 0.378).
-method: reward
-env:
-  name: fetch-pick-and-place
-  horizon: 50
-  backend: auto
-  reward_form: paper
-network:
-  hidden: [256, 256, 256]
-  activation: tanh
-  shared: false
-  init_log_std: 0.0
+base: reward_warm.yaml
 ppo:
   total_steps: 614_400
-  num_envs: 32
-  unroll_length: 32
-  num_minibatches: 1
-  update_epochs: 4
-  gamma: 0.98
-  gae_lambda: 0.95
-  learning_rate: 0.00007
-  clip_eps: 0.2
-  ent_coef: 0.001
-  vf_coef: 0.5
-  max_grad_norm: 10.0
-  normalize_observations: true
 reward:
-  variant: constant
-  discriminator: airl
-  disc_hidden: [128, 128]
-  disc_learning_rate: 0.00007
-  disc_epochs: 4
-  disc_minibatches: 1
-  demo_episodes: 1536
-  demo_noise: 0.0
-  w_init: 0.15
-  alpha: 0.015
   update_every: 40
-  late_phase: true
-  late_beta: 0.75
-  late_alpha: 0.01
-  late_learning_rate: 0.00007
-  late_ent_coef: 0.001
-pretrain:
-  bc_steps: 3000
-  value_steps: 3000
-  batch_size: 1024
-  learning_rate: 0.001
-  log_std: -2.0
-  holdout: 0.1
-  dagger_rounds: 4
-  dagger_episodes: 128
-  dagger_steps: 1500
 run:
-  seed: 0
   seeds: 2
   chunk_iterations: 25
   checkpoint_every: 4

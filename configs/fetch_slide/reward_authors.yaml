@@ -15,50 +15,13 @@
 # before_reward`; this preset keeps ours (after the PPO update, on the same rollout), the order its measured
 # rows ran with (docs/results.md). Not keyed (differs and stays): the authors squash actions with tanh (ours: a
 # Gaussian the env clips).
-method: reward
-env:
-  name: fetch-slide
-  horizon: 50
-  backend: auto
-  reward_form: paper
-network:
-  hidden: [256, 256, 256]
-  activation: tanh
-  shared: false
-  init_log_std: 0.0
+base: reward_warm.yaml
 ppo:
-  total_steps: 6_100_000
-  num_envs: 32
-  unroll_length: 32
-  num_minibatches: 1
-  update_epochs: 4
-  gamma: 0.98
-  gae_lambda: 0.95
-  learning_rate: 0.00007
-  clip_eps: 0.2
-  ent_coef: 0.001
-  vf_coef: 0.5
-  max_grad_norm: 10.0
   normalize_observations: false
-reward:
-  variant: constant
-  discriminator: airl
-  disc_hidden: [128, 128]
-  disc_learning_rate: 0.00007
-  disc_epochs: 4
-  disc_minibatches: 1
-  demo_episodes: 1024
-  demo_noise: 0.0
-  w_init: 0.25
-  alpha: 0.015
-  update_every: 200
-  late_phase: true
-  late_beta: 0.75
-  late_alpha: 0.01
-  late_learning_rate: 0.00007
-  late_ent_coef: 0.001
-run:
-  seed: 0
-  seeds: 1
-  chunk_iterations: 50
-  checkpoint_every: 1
+pretrain:
+  bc_steps: 0  # the default (the base sets another)
+  dagger_episodes: 256  # the default (the base sets another)
+  dagger_rounds: 0  # the default (the base sets another)
+  dagger_steps: 1000  # the default (the base sets another)
+  log_std: -1.0  # the default (the base sets another)
+  value_steps: 0  # the default (the base sets another)

@@ -4,28 +4,12 @@
 # recorded actions and the critic regresses on their returns (3,000 steps each, `jaxphase.pretrain`), then
 # PPO trains on the game's reward for the same 4M steps as every row. No rule is queried after recording.
 # ppo_temporal_cpu.yaml plus the reward: demonstration keys and a pretrain: block.
-method: ppo
+base: ppo_cpu.yaml
 env:
-  name: pyflags
   horizon: 1024
   opponent_noise: 0.2
-network:
-  hidden: [128, 128]
-  activation: tanh
-  shared: true
 ppo:
   total_steps: 4_000_000
-  num_envs: 16
-  unroll_length: 256
-  num_minibatches: 4
-  update_epochs: 4
-  gamma: 0.99
-  gae_lambda: 0.95
-  learning_rate: 0.0003
-  clip_eps: 0.2
-  ent_coef: 0.005
-  vf_coef: 0.5
-  max_grad_norm: 0.5
 reward:                   # only the demonstrations' keys are read by method ppo
   demo_episodes: 64
   demo_noise: 0.2
@@ -33,12 +17,6 @@ reward:                   # only the demonstrations' keys are read by method ppo
 pretrain:
   bc_steps: 3000
   value_steps: 3000
-  batch_size: 1024
-  learning_rate: 0.001
-  log_std: -1.0
-  holdout: 0.1
 run:
-  seed: 0
   seeds: 4
   chunk_iterations: 20
-  checkpoint_every: 2

@@ -5,29 +5,17 @@
 #   run.seeds 1 -> 2, run.checkpoint_every 4 -> 2 (chunks).
 # Also changed: env.opponent_noise 0.2 -> the env's default (red = the noise-free rule player); the phasing
 # comparisons use ppo_temporal_cpu.yaml, which keeps ppo.yaml's 0.2.
-method: ppo
+base: ppo.yaml
 env:
-  name: pyflags
   horizon: 2048
+  opponent_noise: 0.0  # the default (the base sets another)
 network:
   hidden: [128, 128]
-  activation: tanh
-  shared: true
 ppo:
   total_steps: 300_000
   num_envs: 16
   unroll_length: 256
   num_minibatches: 4
-  update_epochs: 4
-  gamma: 0.99
-  gae_lambda: 0.95
-  learning_rate: 0.0003
-  clip_eps: 0.2
-  ent_coef: 0.005
-  vf_coef: 0.5
-  max_grad_norm: 0.5
 run:
-  seed: 0
   seeds: 2
-  chunk_iterations: 5
   checkpoint_every: 2

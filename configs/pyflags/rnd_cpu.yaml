@@ -4,39 +4,17 @@
 #   network.hidden (512, 512) -> (128, 128), ppo.total_steps 100M -> 300k,
 #   ppo.num_envs x unroll_length 32 x 640 -> 16 x 256 (batch 4096 instead of 20480), ppo.num_minibatches 8 -> 4,
 #   run.seeds 1 -> 2, run.checkpoint_every 4 -> 2. The rnd section is rnd.yaml's.
-method: rnd
+base: rnd.yaml
 env:
-  name: pyflags
   horizon: 2048
+  opponent_noise: 0.0  # the default (the base sets another)
 network:
   hidden: [128, 128]
-  activation: tanh
-  shared: true
 ppo:
   total_steps: 300_000
   num_envs: 16
   unroll_length: 256
   num_minibatches: 4
-  update_epochs: 4
-  gamma: 0.99
-  gae_lambda: 0.95
-  learning_rate: 0.0003
-  clip_eps: 0.2
-  ent_coef: 0.005
-  vf_coef: 0.5
-  max_grad_norm: 0.5
-rnd:
-  hidden: [32, 32]
-  activation: tanh
-  features: 16
-  learning_rate: 0.0003
-  update_proportion: 0.25
-  ext_coef: 2.0
-  int_coef: 1.0
-  gamma_int: 0.99
-  obs_clip: 5.0
 run:
-  seed: 0
   seeds: 2
-  chunk_iterations: 5
   checkpoint_every: 2

@@ -6,39 +6,20 @@
 #   offpolicy.batch_size 2048 -> 256 with 64 teacher samples, buffer 1M -> 300k (163 MB per seed),
 #   sail.demo_buffer_size 600k -> 51,200 transitions (the 50 demonstration episodes of 1024 steps),
 #   2 seeds, checkpoints every 100 iterations.
-method: sail
+base: sail.yaml
 env:
-  name: pyflags
   horizon: 1024
-  action_space: unit
-  opponent_noise: 0.2
 offpolicy:
   total_steps: 2_000_000
   num_envs: 4
   updates: 64
   batch_size: 256
   buffer_size: 300_000
-  gamma: 0.99
-  polyak: 0.995
-  actor_learning_rate: 0.0003
-  critic_learning_rate: 0.0003
   hidden: [128, 128]
-  activation: relu
-  action_l2: 0.0
-  noise_eps: 0.1
-  random_eps: 0.0
-  clip_return: false
-  policy_delay: 2
-  target_noise: 0.2
-  target_noise_clip: 0.5
 sail:
-  demo_episodes: 50
   demo_buffer_size: 51_200
   teacher_batch_size: 64
-  disc_coef: 0.1
-  disc_steps: 5
 run:
-  seed: 0
   seeds: 2
   chunk_iterations: 20
   checkpoint_every: 5

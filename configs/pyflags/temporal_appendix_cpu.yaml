@@ -11,44 +11,9 @@
 #   run.seeds 1 -> 4
 # Unchanged: gamma 0.99, lambda 0.94, clipping 0.3, ent_coef 0.005, alpha 0.1, window 50 episodes,
 # threshold 0, beta_0 0, demonstrator noise 0.2 (jitter 0.1), w_r 1e-3 in [1e-6, 1e-2], red = the same noisy rule player.
-method: temporal
-env:
-  name: pyflags
-  horizon: 1024
-  opponent_noise: 0.2
-network:
-  hidden: [128, 128]
-  activation: tanh
-  shared: true
-ppo:
-  total_steps: 4_000_000
-  num_envs: 16
-  unroll_length: 256
-  num_minibatches: 4
-  update_epochs: 4
-  gamma: 0.99
-  gae_lambda: 0.94
-  learning_rate: 0.0003
-  clip_eps: 0.3
-  ent_coef: 0.005
-  vf_coef: 0.5
-  max_grad_norm: 0.5
+base: temporal_cpu.yaml
 temporal:
-  mixing: step
-  demo_noise: 0.2
-  demo_jitter: 0.1         # kept rule values get N(0, 0.1^2) noise: q is a density (docs/temporal_phasing.md)
-  importance_sampling: true
-  schedule: dynamic
-  beta_init: 0.0
-  alpha: 0.1
-  window: 50
-  threshold: 0.0
-  w_r_init: 0.001
-  w_r_min: 0.000001
-  w_r_max: 0.01
-  log_z: maximise          # - w_r log Z in the loss (guided policy search); the spec writes + (docs/temporal_phasing.md)
-run:
-  seed: 0
-  seeds: 4
-  chunk_iterations: 20
-  checkpoint_every: 2
+  bc_target: taken  # the default (the base sets another)
+  demo_loss: is  # the default (the base sets another)
+  imitation_coef: 0.1  # the default (the base sets another)
+  imitation_steps: demo  # the default (the base sets another)

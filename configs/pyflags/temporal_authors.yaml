@@ -3,42 +3,18 @@
 # constant, clip 0.3, entropy 0.01, lambda 0.95, tanh (512, 512) shared, log-std starting at 0) and every
 # behaviour of their code that differs from the appendix, each by its own key (see temporal_authors_cpu.yaml
 # for the list). Not reproduced: the value loss clipped at eps, and their [-1, 1] Gaussian for speed and fire.
-method: temporal
-env:
-  name: pyflags
-  horizon: 20480
-  opponent_noise: 0.2
+base: temporal.yaml
 network:
-  hidden: [512, 512]
-  activation: tanh
-  shared: true
   init_log_std: 0.0
 ppo:
-  total_steps: 600_000_000
   num_envs: 1
   unroll_length: 20480
   num_minibatches: 10
   update_epochs: 3
-  gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: 0.00003
-  clip_eps: 0.3
   ent_coef: 0.01
-  vf_coef: 0.5
-  max_grad_norm: 0.5
 temporal:
-  mixing: step
-  demo_noise: 0.2
   demo_jitter: 0.0
-  importance_sampling: true
-  schedule: dynamic
-  beta_init: 0.0
-  alpha: 0.1
-  window: 50
-  threshold: 0.0
-  w_r_init: 0.001
-  w_r_min: 0.000001
-  w_r_max: 0.01
   log_z: minimise
   beta_update: double
   free_first_window: true
@@ -48,8 +24,3 @@ temporal:
   z_form: authors
   reward_scale: 100.0
   w_r_adapt: false
-run:
-  seed: 0
-  seeds: 1
-  chunk_iterations: 5
-  checkpoint_every: 4

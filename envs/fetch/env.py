@@ -21,6 +21,7 @@ with contextlib.redirect_stdout(io.StringIO()):  # brax imports mjx, which print
     from brax.envs.base import Env, State
 
 from envs import brax_compat
+from envs.contract import Demonstrator, EpisodeMetrics
 from envs.fetch import observation as fobs
 from envs.fetch import rules
 from envs.fetch.config import FetchConfig
@@ -94,6 +95,9 @@ class Fetch(Env):
     desired_goal, observation = 31 floats); `observation_dict(state)` gives the dict. As Brax's own envs,
     the raw env never sets `done`; `info["truncation"]` turns 1 at the horizon.
     """
+
+    # the paper's Fetch score is the share of steps at the goal; an episode's score counts them (envs.contract)
+    episode_metrics = EpisodeMetrics(score={"step_success": 1.0}, success="step_success", headline="step_success")
 
     def __init__(self, config: FetchConfig | None = None, **overrides):
         config = config or FetchConfig()
@@ -240,10 +244,23 @@ class Fetch(Env):
         """The task's deterministic rule demonstrator on this state's observation."""
         return rules.RULES[self.task.name](state.obs)
 
-    def demonstrator(self, state: State, key: jax.Array, eps: float = 0.2, jitter: float = 0.0
-                     ) -> tuple[jax.Array, jax.Array]:
-        """The stochastic rule demonstrator's action and its behaviour log-probability."""
-        return rules.demonstrator_action(self.task.name, state.obs, key, eps, jitter)
+    def demonstrator(self, state: State, key: jax.Array, eps: float = 0.2, jitter: float = 0.0,
+                     per_step: bool = False) -> tuple[jax.Array, jax.Array]:
+        """The stochastic rule demonstrator's action and its behaviour log-probability (`per_step`: one noise
+        draw for the whole action, as PyFlags' per-step player)."""
+        return rules.demonstrator_action(self.task.name, state.obs, key, eps, jitter, per_step)
+
+    def make_demonstrator(self, noise: float = 0.2, jitter: float = 0.0, per_step: bool = False,
+                          label: str = "rule", q: str = "density") -> Demonstrator:
+        """The task's rule player as an `envs.contract.Demonstrator` (label: the clean `rule_action`)."""
+        if label != "rule":
+            raise ValueError(f"Fetch demonstrator label={label!r}: allowed values are ['rule']")
+        if q != "density":
+            raise ValueError(f"Fetch demonstrator q={q!r}: allowed values are ['density'] (the authors' constant q "
+                             f"is PyFlags')")
+        return Demonstrator(act=lambda state, key: self.demonstrator(state, key, noise, jitter, per_step),
+                            label=self.rule_action,
+                            settings={"noise": noise, "jitter": jitter, "per_step": per_step, "label": label, "q": q})
 
     def render(self, state: State, width: int = 480, height: int = 480, camera: str | int = -1) -> np.ndarray:
         """(height, width, 3) uint8 frame of one (unbatched) state with MuJoCo's offscreen renderer."""

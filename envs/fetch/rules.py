@@ -74,14 +74,34 @@ def slide_rule(obs: jax.Array) -> jax.Array:
 RULES = {"pick-and-place": pick_and_place_rule, "slide": slide_rule}
 
 
-def noisy_action(rule: jax.Array, key: jax.Array, eps: float, jitter: float = 0.0) -> tuple[jax.Array, jax.Array]:
-    """The eps-noisy (and jittered) version of `rule` (4,) and its log-probability."""
+def noisy_action(rule: jax.Array, key: jax.Array, eps: float, jitter: float = 0.0, per_step: bool = False
+                 ) -> tuple[jax.Array, jax.Array]:
+    """The eps-noisy (and jittered) version of `rule` (4,) and its log-probability. `per_step`: one draw
+    replaces the whole action (all four dims uniform) with probability eps, as PyFlags' per-step player."""
     k_mask, k_value, k_normal = jax.random.split(key, 3)
     replace = jax.random.uniform(k_mask, rule.shape) < eps
+    if per_step:
+        replace = jnp.broadcast_to(replace[..., :1], rule.shape)
     uniform = jax.random.uniform(k_value, rule.shape, rule.dtype, ACTION_LOW, ACTION_HIGH)
     kept = rule + jitter * jax.random.normal(k_normal, rule.shape, rule.dtype) if jitter > 0.0 else rule
     action = jnp.where(replace, uniform, kept)
+    if per_step:
+        return action, behaviour_log_prob_per_step(rule, action, eps, jitter)
     return action, behaviour_log_prob(rule, action, eps, jitter)
+
+
+def behaviour_log_prob_per_step(rule: jax.Array, action: jax.Array, eps: float, jitter: float = 0.0) -> jax.Array:
+    """log q(action | rule) of the per-step player: (1 - eps) at the rule (a point mass; with jitter > 0 the
+    density prod_d N(action_d; rule_d, jitter^2)) plus eps times the uniform density (1/2)^4 inside [-1, 1]^4."""
+    width = ACTION_HIGH - ACTION_LOW
+    n = rule.shape[-1]
+    log_uniform = jnp.log(eps) - n * jnp.log(width)
+    if jitter <= 0.0:
+        return jnp.where(jnp.all(action == rule, -1), jnp.log1p(-eps), log_uniform)
+    z = (action - rule) / jitter
+    log_gauss = jnp.log1p(-eps) + jnp.sum(-0.5 * z * z - jnp.log(jitter * jnp.sqrt(2.0 * jnp.pi)), -1)
+    inside = jnp.all((action >= ACTION_LOW) & (action <= ACTION_HIGH), -1)
+    return jnp.logaddexp(log_gauss, jnp.where(inside, log_uniform, -jnp.inf))
 
 
 def behaviour_log_prob(rule: jax.Array, action: jax.Array, eps: float, jitter: float = 0.0) -> jax.Array:
@@ -101,7 +121,7 @@ def behaviour_log_prob(rule: jax.Array, action: jax.Array, eps: float, jitter: f
     return jnp.sum(per_dim, -1)
 
 
-def demonstrator_action(task: str, obs: jax.Array, key: jax.Array, eps: float, jitter: float = 0.0
-                        ) -> tuple[jax.Array, jax.Array]:
+def demonstrator_action(task: str, obs: jax.Array, key: jax.Array, eps: float, jitter: float = 0.0,
+                        per_step: bool = False) -> tuple[jax.Array, jax.Array]:
     """The stochastic demonstrator of `task` on one flat observation: (action (4,), log-prob ())."""
-    return noisy_action(RULES[task](obs), key, eps, jitter)
+    return noisy_action(RULES[task](obs), key, eps, jitter, per_step)

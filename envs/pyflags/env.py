@@ -16,6 +16,7 @@ with contextlib.redirect_stdout(io.StringIO()):
     from brax.envs.wrappers import training as brax_training
 
 from envs import brax_compat
+from envs.contract import Demonstrator, EpisodeMetrics
 from envs.pyflags import dynamics, observation, rules
 from envs.pyflags.config import ACTION_BOUNDS, STACK, PyFlagsConfig, load_map
 from envs.pyflags.state import GameState
@@ -29,6 +30,9 @@ class PyFlags(Env):
     Like Brax's own envs the raw env never sets `done`; `info["truncation"]` turns 1 at the horizon and
     `wrap_for_training` applies the time limit with Brax's wrappers.
     """
+
+    # the game score: blue's captures minus red's, summed over the episode (envs.contract)
+    episode_metrics = EpisodeMetrics(score={"blue_captures": 1.0, "red_captures": -1.0})
 
     def __init__(self, config: PyFlagsConfig | None = None):
         self.config = config or PyFlagsConfig()
@@ -134,6 +138,33 @@ class PyFlags(Env):
     def rule_intent(self, state: State) -> jax.Array:
         """Blue's rule action with fire = 1 also while reloading, where the game ignores it: the same play."""
         return rules.rule_action(state.pipeline_state, self.arena(), tank=0, hold_while_reloading=False)
+
+    LABELS = ("rule", "rule_intent")
+    Q_FORMS = ("density", "constant")
+
+    def make_demonstrator(self, noise: float = 0.2, jitter: float = 0.0, per_step: bool = False,
+                          label: str = "rule", q: str = "density") -> Demonstrator:
+        """Blue's rule player as an `envs.contract.Demonstrator`: `act` plays `demonstrator` with these noise
+        settings; `label` is the clean `rule_action` ("rule") or `rule_intent` ("rule_intent"). `q`: "density"
+        (the behaviour log-probability of the action taken) or "constant" (the authors' stored constants,
+        `rules.constant_log_q`, given here in the env's action space)."""
+        if label not in self.LABELS:
+            raise ValueError(f"PyFlags demonstrator label={label!r}: allowed values are {list(self.LABELS)}")
+        if q not in self.Q_FORMS:
+            raise ValueError(f"PyFlags demonstrator q={q!r}: allowed values are {list(self.Q_FORMS)}")
+        # the constants are the authors' in the policy's unit space: the env space's log q is theirs less
+        # sum log(half width) of the continuous dims
+        log_half_width = float(np.sum(np.log(0.5 * (self.action_high[:2] - self.action_low[:2]))))
+
+        def act(state: State, key: jax.Array) -> tuple[jax.Array, jax.Array]:
+            action, log_q = self.demonstrator(state, key, noise, jitter, per_step)
+            if q == "constant":
+                log_q = rules.constant_log_q(self.rule_action(state), action, noise) - log_half_width
+            return action, log_q
+
+        clean = self.rule_action if label == "rule" else self.rule_intent
+        return Demonstrator(act=act, label=clean, settings={"noise": noise, "jitter": jitter, "per_step": per_step,
+                                                           "label": label, "q": q})
 
 
 def wrap_for_training(env: PyFlags, episode_length: int | None = None) -> Env:

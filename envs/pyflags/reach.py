@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from envs.contract import EpisodeMetrics
 from envs.pyflags import observation
 from envs.pyflags.env import PyFlags, State
 
@@ -27,6 +28,10 @@ START_SPREAD = 40.0
 
 class PyFlagsReach(PyFlags):
     """Blue alone on the PyFlags map: drive to the red flag and take it (docs in the module)."""
+
+    # ranked by the share of episodes that take the flag; the score stays PyFlags' captures difference
+    episode_metrics = EpisodeMetrics(score={"blue_captures": 1.0, "red_captures": -1.0}, success="success",
+                                     headline="episode_success")
 
     @property
     def observation_high(self) -> np.ndarray:

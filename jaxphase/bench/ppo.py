@@ -25,7 +25,7 @@ import numpy as np
 
 from envs.registration import make_jax_env
 from jaxphase.config import config_from_dict
-from jaxphase.ppo.train import make_train
+from jaxphase.onpolicy.train import make_train
 
 
 def matmul_peak(n: int = 2048, repeats: int = 5) -> float:

@@ -37,7 +37,8 @@ def bench_grid(cfg, points: int) -> dict[str, list[float]]:
 def bench_sweep(config: str, points: int = 16, seeds: int = 4, chunks: int = 3, chunk_iterations: int = 1,
                 progress: Callable | None = print) -> dict:
     from jaxphase.config import load_config
-    from jaxphase.ppo.train import make_train
+    from jaxphase.onpolicy.train import make_train
+    from jaxphase.runs import seed_keys
     from jaxphase.sweep import compile_sweep, make_grid, make_sweep
 
     say = progress or (lambda *a: None)
@@ -60,7 +61,7 @@ def bench_sweep(config: str, points: int = 16, seeds: int = 4, chunks: int = 3, 
     say(f"sweep: {points} points x {seeds} seeds ({', '.join(f'{k}: {len(v)} values' for k, v in bench_grid(base, points).items())}); compiling")
     sweep = make_sweep(grid)
     values = jax.numpy.asarray(grid.values)
-    keys_s = jax.random.split(jax.random.PRNGKey(base.run.seed), seeds)
+    keys_s = seed_keys(base.run.seed, seeds)
     t = time.perf_counter()
     init_s, chunk_s = compile_sweep(sweep, values, keys_s)
     compile_s = time.perf_counter() - t

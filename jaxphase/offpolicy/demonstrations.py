@@ -8,6 +8,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from envs.contract import demonstrator_of
+
 
 def to_unit(env: Any, action: jax.Array) -> jax.Array:
     """The demonstrator's env action in the actor's [-1, 1] box: PyFlags' game convention is mapped to its
@@ -20,16 +22,18 @@ def to_unit(env: Any, action: jax.Array) -> jax.Array:
 
 
 def collect_episodes(env: Any, episodes: int, key: jax.Array, noise: float = 0.0) -> dict:
-    """`episodes` whole episodes of `env.demonstrator` (noise `noise`) as the replay's episode dict:
-    obs (E, T + 1, D), action (E, T, A), reward, terminal (E, T), length (E,). One jitted scan x vmap."""
+    """`episodes` whole episodes of the env's demonstrator (`make_demonstrator(noise=noise)`, envs.contract)
+    as the replay's episode dict: obs (E, T + 1, D), action (E, T, A), reward, terminal (E, T), length (E,).
+    One jitted scan x vmap."""
     horizon = env.horizon
+    demonstrator = demonstrator_of(env, noise=noise, jitter=0.0)
 
     def episode(k):
         k_reset, k_run = jax.random.split(k)
 
         def step(carry, k_step):
             s, alive = carry
-            env_action, _ = env.demonstrator(s, k_step, noise, 0.0)
+            env_action, _ = demonstrator.act(s, k_step)
             a = to_unit(env, env_action)
             nxt = env.step(s, a)
             out = {"obs": s.obs, "action": a, "reward": nxt.reward * alive, "terminal": nxt.done * alive,

@@ -18,13 +18,15 @@ import jax.numpy as jnp
 import optax
 from flax import struct
 
+from envs.contract import episode_metrics_of
+from jaxphase import method_record
 from jaxphase.config import TrainConfig
 from jaxphase.envs_registry import make_env
 from jaxphase.normalization import RunningStats
-from jaxphase.offpolicy import her, losses, replay, sail
+from jaxphase.offpolicy import her, losses, replay
+from jaxphase.offpolicy.hooks import OffPolicyHooks
 from jaxphase.offpolicy.demonstrations import collect_episodes
 from jaxphase.offpolicy.networks import Actor, Critics
-from jaxphase.reward import discriminator as disc_lib
 
 
 @struct.dataclass
@@ -68,35 +70,41 @@ class OffPolicyTrainer:
     action_spec: Any
     algorithm: Shared
     demonstrations: Any = None  # the driver's reward-phasing demonstrations slot: unused here
+    stochastic_policy: bool = False  # a deterministic actor: `act_with` ignores `sample`
+
+    def policy_model(self, state: OffPolicyState) -> OffPolicyState:
+        """What acting reads of a train state: the state itself (the actor's parameters and obs statistics)."""
+        return state
+
+    def act_with(self, model: OffPolicyState, obs: jax.Array, key: jax.Array, sample: bool = False) -> jax.Array:
+        """The deterministic actor's env action on `obs` (`key` and `sample` are unused: no exploration noise in
+        evaluation). As `Trainer.act_with`, the one way to act with a trained policy."""
+        del key, sample
+        return self.act(model, obs)
 
 
 def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicyTrainer:
     """The pure functions of `cfg` (`method: her_demos` or `sail`). The demonstration episodes are played by
     the env's rule demonstrator (key from `run.seed`) unless given."""
     o = cfg.offpolicy
-    td3 = cfg.method == "sail"
     raw_env, spec = make_env(cfg.env)
+    hooks: OffPolicyHooks = method_record.get(cfg.method).options["hooks"](cfg, raw_env)
     horizon = raw_env.horizon
+    contract = episode_metrics_of(raw_env)
     obs_size, action_size = raw_env.observation_size, spec.size
     n = o.num_envs
     actor = Actor(o.hidden, o.activation, action_size)
-    critics = Critics(o.hidden, o.activation, 2 if td3 else 1)
+    critics = Critics(o.hidden, o.activation, hooks.n_critics)
     actor_optimizer = optax.adam(o.actor_learning_rate)
     critic_optimizer = optax.adam(o.critic_learning_rate)
     bounds = losses.return_bounds(raw_env.reward_range, o.gamma) if o.clip_return else None
     capacity = max(1, o.buffer_size // horizon)
-    goal_env = cfg.method == "her_demos" and cfg.her.relabel == "future"
-    slices = raw_env.goal_slices if goal_env else None
-    disc = disc_lib.Discriminator("gail", cfg.sail.disc_hidden) if td3 else None
-    disc_optimizer = optax.adam(cfg.sail.disc_learning_rate)
-    n_demo = cfg.sail.demo_episodes if td3 else cfg.her.demo_episodes
-    noise = cfg.sail.demo_noise if td3 else cfg.her.demo_noise
+    slices = raw_env.goal_slices if hooks.relabel_goals else None
     if demo_episodes is None:
         key = jax.random.fold_in(jax.random.PRNGKey(cfg.run.seed), 0xDE70)
-        demo_episodes = collect_episodes(raw_env, n_demo, key, noise)
+        demo_episodes = collect_episodes(raw_env, hooks.demo_episodes, key, hooks.demo_noise)
     demo_buffer = replay.from_episodes(demo_episodes)
-    demo_batch = 0 if td3 else cfg.her.demo_batch_size
-    teacher_batch = cfg.sail.teacher_batch_size if td3 else 0
+    demo_batch, teacher_batch = hooks.demo_batch, hooks.teacher_batch
 
     def norm(stats: RunningStats, obs: jax.Array) -> jax.Array:
         return stats.normalize(obs) if o.normalize_observations else obs
@@ -108,11 +116,8 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
         # Observation statistics start from the demonstrations, as the agent's first batches mix them in.
         stats = RunningStats.create(obs_size).update(demo_episodes["obs"])
         teacher = d_state = None
-        if td3:
-            d_params = disc.init(k_disc, {"obs": obs0, "action": act0}, jnp.zeros(()))
-            d_state = (d_params, disc_optimizer.init(d_params))
-            teacher = replay.insert(replay.create(cfg.sail.teacher_episodes(horizon), horizon, obs_size, action_size),
-                                    demo_episodes)
+        if hooks.init_extra is not None:
+            teacher, d_state = hooks.init_extra(k_disc, obs0, act0, demo_episodes, horizon)
         return OffPolicyState(actor=a_params, critic=c_params, actor_target=a_params, critic_target=c_params,
                               actor_opt=actor_optimizer.init(a_params), critic_opt=critic_optimizer.init(c_params),
                               replay=replay.create(capacity, horizon, obs_size, action_size), obs_stats=stats,
@@ -136,11 +141,10 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
             s, alive = carry
             a = explore(state, s.obs, k)
             nxt = jax.vmap(raw_env.step)(s, a)
-            zero = jnp.zeros_like(nxt.reward)
             m = nxt.metrics
             out = {"obs": s.obs, "action": a, "reward": nxt.reward * alive, "terminal": nxt.done * alive,
-                   "alive": alive, "score": (m.get("blue_captures", zero) - m.get("red_captures", zero)) * alive,
-                   "step_success": m.get("step_success", zero), "final_obs": nxt.obs}
+                   "alive": alive, "score": contract.step_score(nxt.reward, m) * alive,
+                   "step_success": contract.step_success(nxt.reward, m), "final_obs": nxt.obs}
             return (nxt, alive * (1.0 - nxt.done)), out
 
         _, out = jax.lax.scan(step, (env_state, jnp.ones((n,))), jax.random.split(k_run, horizon))
@@ -162,15 +166,9 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
             parts.append((shared, demo_batch, k_demo))
         if teacher_batch:
             parts.append((state.teacher, teacher_batch, k_demo))
-        samples = [her.sample_her(buf, k, m, cfg.her.k, slices, raw_env.compute_reward) if goal_env
+        samples = [her.sample_her(buf, k, m, cfg.her.k, slices, raw_env.compute_reward) if hooks.relabel_goals
                    else replay.sample(buf, k, m) for buf, m, k in parts]
         return jax.tree.map(lambda *x: jnp.concatenate(x), *samples), n_agent
-
-    def shaped_reward(state: OffPolicyState, batch: dict, obs_n: jax.Array) -> jax.Array:
-        if not td3 or cfg.sail.disc_coef == 0.0:
-            return batch["reward"]
-        logit = disc.apply(state.disc[0], {"obs": obs_n, "action": batch["action"]}, jnp.zeros(()))
-        return batch["reward"] + cfg.sail.disc_coef * jax.lax.stop_gradient(logit)
 
     def update(carry: tuple[OffPolicyState, Any], key: jax.Array):
         state, shared = carry
@@ -178,10 +176,10 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
         batch, n_agent = draw(state, shared, k_batch)
         stats = state.obs_stats
         obs_n, next_n = norm(stats, batch["obs"]), norm(stats, batch["next_obs"])
-        reward = shaped_reward(state, batch, obs_n)
+        reward = batch["reward"] if hooks.shaped_reward is None else hooks.shaped_reward(state, batch, obs_n)
         next_a = actor.apply(state.actor_target, next_n)
-        if td3:
-            next_a = losses.smoothed_action(next_a, k_smooth, o.target_noise, o.target_noise_clip)
+        if hooks.target_action is not None:
+            next_a = hooks.target_action(next_a, k_smooth)
         next_q = jnp.min(critics.apply(state.critic_target, next_n, next_a), axis=0)
         target = losses.td_target(reward, batch["terminal"], next_q, o.gamma, bounds)
 
@@ -197,23 +195,21 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
             pi = actor.apply(a_params, obs_n)
             q_pi = critics.apply(critic, obs_n, pi)[0]
             rl = losses.actor_rl_loss(q_pi, pi, o.action_l2)
-            if not demo_batch:
+            if hooks.demo_term is None:
                 return rl, (rl, jnp.zeros(()), jnp.zeros(()))
-            demo_pi, demo_a = pi[n_agent:], batch["action"][n_agent:]
-            q_demo = critics.apply(critic, obs_n[n_agent:], demo_a)[0]
-            mask = (losses.q_filter(q_demo, q_pi[n_agent:]) if cfg.her.q_filter else jnp.ones_like(q_demo))
-            bc = losses.bc_loss(demo_pi, demo_a, jax.lax.stop_gradient(mask))
-            return cfg.her.rl_coef * rl + cfg.her.bc_coef * bc, (rl, bc, mask.mean())
+            total, (bc, kept) = hooks.demo_term(rl, pi, q_pi, batch, lambda x, a: critics.apply(critic, x, a), obs_n,
+                                                n_agent)
+            return total, (rl, bc, kept)
 
         (a_loss, (rl, bc, kept)), a_grads = jax.value_and_grad(actor_objective, has_aux=True)(state.actor)
         a_updates, actor_opt_new = actor_optimizer.update(a_grads, state.actor_opt, state.actor)
         actor_new = optax.apply_updates(state.actor, a_updates)
-        step_actor = (state.updates % o.policy_delay == 0) if td3 else jnp.bool_(True)
+        step_actor = hooks.actor_steps(state) if hooks.actor_steps is not None else jnp.bool_(True)
         pick = lambda new, old: jax.tree.map(lambda a, b: jnp.where(step_actor, a, b), new, old)
         actor_params, actor_opt = pick(actor_new, state.actor), pick(actor_opt_new, state.actor_opt)
         state = state.replace(actor=actor_params, actor_opt=actor_opt, critic=critic, critic_opt=critic_opt,
                               updates=state.updates + 1)
-        if td3:  # TD3 moves the targets with each delayed actor step
+        if hooks.targets_with_actor:  # TD3 moves the targets with each delayed actor step
             moved = polyak(state)
             state = state.replace(actor_target=pick(moved.actor_target, state.actor_target),
                                   critic_target=pick(moved.critic_target, state.critic_target))
@@ -226,20 +222,6 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
         return state.replace(actor_target=jax.tree.map(mix, state.actor_target, state.actor),
                              critic_target=jax.tree.map(mix, state.critic_target, state.critic))
 
-    def train_discriminator(state: OffPolicyState, key: jax.Array) -> tuple[OffPolicyState, dict]:
-        """SAIL: `disc_steps` GAIL steps, teacher samples against agent samples."""
-
-        def one(d_state, k):
-            k_a, k_t = jax.random.split(k)
-            agent, teacher = replay.sample(state.replay, k_a, o.batch_size), replay.sample(state.teacher, k_t, o.batch_size)
-            side = lambda b: {"obs": norm(state.obs_stats, b["obs"]), "action": b["action"],
-                              "log_pi": jnp.zeros(b["reward"].shape)}
-            params, opt, m = disc_lib.update(disc, disc_optimizer, d_state[0], d_state[1], side(agent), side(teacher))
-            return (params, opt), m
-
-        d_state, m = jax.lax.scan(one, state.disc, jax.random.split(key, cfg.sail.disc_steps))
-        return state.replace(disc=d_state), jax.tree.map(jnp.mean, m)
-
     def gradient_steps(state: OffPolicyState, shared: Any, key: jax.Array) -> tuple[OffPolicyState, dict]:
         (state, _), m = jax.lax.scan(update, (state, shared), jax.random.split(key, o.updates))
         return state, m
@@ -251,17 +233,10 @@ def make_train(cfg: TrainConfig, demo_episodes: dict | None = None) -> OffPolicy
         stats = state.obs_stats.update(episodes["obs"]) if o.normalize_observations else state.obs_stats
         state = state.replace(replay=replay.insert(state.replay, episodes), obs_stats=stats)
         extra = {}
-        if td3:
-            teacher, taken = sail.replace_worse(state.teacher, episodes)
-            state = state.replace(teacher=teacher)
-            filled = jnp.arange(teacher.capacity) < teacher.count
-            extra = {"teacher_entered": taken.astype(jnp.float32), "teacher_episodes": teacher.count.astype(jnp.float32),
-                     "teacher_mean_return": jnp.sum(jnp.where(filled, teacher.ret, 0.0)) / teacher.count}
-            if cfg.sail.disc_steps:
-                state, d_metrics = train_discriminator(state, k_disc)
-                extra.update(d_metrics)
+        if hooks.after_store is not None:  # SAIL: the teacher buffer and the discriminator
+            state, extra = hooks.after_store(state, episodes, k_disc, norm)
         state, m = gradient_steps(state, shared, k_upd)
-        if not td3:  # HER's DDPG moves the targets once per cycle
+        if not hooks.targets_with_actor:  # HER's DDPG moves the targets once per cycle
             state = polyak(state)
         steps = n * horizon
         metrics = {**{k: v.mean() for k, v in figures.items()}, "episodes": jnp.asarray(n, jnp.float32),

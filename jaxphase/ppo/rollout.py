@@ -7,6 +7,7 @@ from typing import Callable
 import jax
 import jax.numpy as jnp
 
+from envs.contract import EpisodeMetrics, episode_metrics_of
 from jaxphase import distributions
 from jaxphase.distributions import ActionSpec
 from jaxphase.train_state import EpisodeStats
@@ -35,7 +36,7 @@ def policy_behaviour(policy_fn: Callable, spec: ActionSpec) -> Callable:
 
 
 def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unroll_length: int, gamma: float,
-                 store_next_obs: bool = False):
+                 store_next_obs: bool = False, episode_metrics: EpisodeMetrics | None = None):
     """Returns rollout(model, env_state, episodes, behaviour, key)
     -> (env_state, episodes, behaviour, transitions, finished).
 
@@ -51,8 +52,11 @@ def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unrol
 
     With `store_next_obs` each transition also keeps `next_obs` (the observation after the step, before any
     reset) and `terminal` (done and not a time-out), which a discriminator of (s, s') needs.
-    `finished["step_success"]` is the env's per-step success metric (0 where it has none).
+    The episodes are scored by the env's `EpisodeMetrics` (`episode_metrics`, else the env's own attribute):
+    `finished["score"]` its episode score, `finished["success"]` whether it succeeded, `finished["step_success"]`
+    the per-step success (0 where it has none).
     """
+    contract = episode_metrics if episode_metrics is not None else episode_metrics_of(env)
     v_step = jax.vmap(env.step)
     v_reset = jax.vmap(env.reset)
 
@@ -73,9 +77,8 @@ def make_rollout(env, act_fn: Callable, value_fn: Callable, num_envs: int, unrol
 
         metrics = nxt.metrics
         ret = episodes.ret + nxt.reward
-        zero = jnp.zeros_like(done)
-        score = episodes.score + metrics.get("blue_captures", zero) - metrics.get("red_captures", zero)
-        step_success = metrics.get("step_success", metrics.get("success", zero))  # Fetch's name, PyFlags-reach's
+        score = episodes.score + contract.step_score(nxt.reward, metrics)
+        step_success = contract.step_success(nxt.reward, metrics)
         success = jnp.maximum(episodes.success, step_success)
         finished = {"done": done, "return": ret, "score": score, "success": success,
                     "step_success": step_success}

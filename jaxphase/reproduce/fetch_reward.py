@@ -165,8 +165,8 @@ def select_rows(task: str, rows: tuple[str, ...] | None) -> dict[str, tuple[Stag
 def policy_step_success(run: Path, episodes: int, seed: int = 12345, sample: bool = True) -> list[float]:
     """Per seed, the per-step success of a run's newest policy on its training protocol (actions sampled as in
     training, or the mean), over `episodes` episodes of one jitted vmap."""
-    from jaxphase.ppo.train import make_train
-    from jaxphase.driver import run_demonstrations
+    from jaxphase.onpolicy.train import make_train
+    from jaxphase.runs import run_demonstrations
     from jaxphase.stages import load_run
 
     cfg, state, _ = load_run(run)
@@ -274,6 +274,22 @@ def final_window(curve: dict, fraction: float = 0.1) -> float:
     """Mean per-step success over a seed's last `fraction` of training iterations."""
     n = max(1, int(round(fraction * len(curve["success"]))))
     return float(np.mean(curve["success"][-n:]))
+
+
+def rule_level_columns(curves: list[dict], level: float, k: int = 10) -> dict:
+    """The training-time columns of issue 38 against the rule player's per-step success `level`: per seed, the
+    share of training updates (each the same number of episodes) whose per-step success was below it, and the
+    env steps until the trailing mean over `k` updates first reached it (None: never; the median counts never
+    as infinitely late)."""
+    from jaxphase.reproduce.pyflags_temporal import median_steps
+
+    below = [float(np.mean(np.asarray(c["success"]) < level)) for c in curves]
+    reach = []
+    for c in curves:
+        hit = np.flatnonzero(smooth(c["success"], k) >= level)
+        reach.append(int(c["steps"][hit[0]]) if hit.size else None)
+    return {"below_rule_share": float(np.mean(below)), "below_rule_share_per_seed": below,
+            "steps_to_rule": median_steps(reach), "steps_to_rule_per_seed": reach}
 
 
 def smooth(x: np.ndarray, k: int) -> np.ndarray:
@@ -424,6 +440,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         f"with the mean action")
     v1 = stage_config(task, all_rows["RP V1 appendix"][0], scale, seeds)
     demo = demonstrator_success(v1, demo_episodes)
+    rule_level = demo["step_success"]  # the level the training-time columns compare with
     say(f"rule player on the same protocol: per-step success {demo['step_success']:.3f} +- "
         f"{demo['step_success_se']:.3f}, final-step success {demo['final_success']:.3f} ({demo_episodes} episodes)")
     idle = idle_success(v1, demo_episodes)
@@ -466,6 +483,11 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                                          "stages joined), mean over seeds: the cost of learning; BC + DAgger: the "
                                          "clone's measured play before each DAgger round and after the last; BC: "
                                          "its final_success (it plays no episode while it learns)",
+                "below_rule_share": "share of a seed's training updates whose per-step success was below the rule "
+                                    "player's (demonstrator_success), mean over seeds",
+                "steps_to_rule": "env steps until a seed's training per-step success (trailing mean over 10 "
+                                 "updates) first reached the rule player's; the median over seeds, never counted as "
+                                 "infinitely late (None: half or more never did)",
                 "seed_spread": "max - min of final_success over seeds",
                 "final_episode_success": "episode success (the object at the goal on an episode's last step) of each "
                                          "seed's last logged iteration, mean over seeds: that iteration's few "
@@ -519,6 +541,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
             "assumes": ASSUMES[m],
             "final_success": float(np.mean(finals)), "final_success_per_seed": finals,
             "mean_training_success": float(np.mean(training)), "mean_training_success_per_seed": training,
+            **rule_level_columns(curves[m], rule_level),
             "seed_spread": float(np.max(finals) - np.min(finals)),
             "final_episode_success": result.final_success,
             "final_beta": float(np.mean([c["beta"][-1] for c in last])),

@@ -27,6 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from jaxphase import method_record
 from jaxphase.config import ConfigError, TrainConfig, load_config
 from jaxphase.evaluate import demonstrator_score, game_score
 from jaxphase.logs import read_metrics
@@ -119,14 +120,12 @@ def assumes(cfg: TrainConfig) -> str:
     """What a row's config needs of the demonstrator: a rule label on states the policy visits (an imitation
     term toward the rule, or DAgger), only its actions (demonstrator steps, recorded demonstrations), or
     nothing. Read from the config, so a row's label follows its preset (the paper's TP is act-only, ours is not)."""
-    if cfg.method == "temporal":
-        t = cfg.temporal
-        return QUERYABLE if t.demo_loss != "is" and (t.bc_target != "taken" or t.imitation_steps == "all") else ACT_ONLY
+    record = method_record.get(cfg.method)
+    if record.assumes is not None:  # the method's own answer (temporal phasing's imitation options, HER, SAIL)
+        return record.assumes(cfg)
     if cfg.pretrain.dagger_rounds > 0:
         return QUERYABLE
-    if cfg.method in ("her_demos", "sail") or cfg.pretrain.enabled:
-        return ACT_ONLY
-    return NONE
+    return ACT_ONLY if cfg.pretrain.enabled else NONE
 
 
 # --- measuring ------------------------------------------------------------------------------------------
@@ -156,12 +155,12 @@ class PolicyEvaluator:
     def __init__(self, cfg: TrainConfig, episodes: int, seed: int = 54321, actions: str = "sampled"):
         if actions not in ACTION_MODES:
             raise ValueError(f"actions must be one of {', '.join(ACTION_MODES)}, got {actions!r}")
-        from jaxphase.driver import make_trainer
+        from jaxphase.runs import make_trainer, seed_keys
 
         self.cfg = cfg
         self.trainer = trainer = make_trainer(cfg)
-        self.like = jax.eval_shape(trainer.init_seeds, jax.random.split(jax.random.PRNGKey(0), cfg.run.seeds))
-        self.offpolicy = hasattr(trainer, "act")  # the off-policy learners' actor is deterministic: played as it is
+        self.like = jax.eval_shape(trainer.init_seeds, seed_keys(0, cfg.run.seeds))
+        self.offpolicy = not trainer.stochastic_policy  # the off-policy learners' actor: played as it is
         keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
         episode = _policy_episode(trainer, cfg, actions, self.offpolicy)
         self._scores = jax.jit(jax.vmap(lambda m: jax.vmap(lambda k: episode(m, k))(keys)))
@@ -182,7 +181,7 @@ class PolicyEvaluator:
             ckpts.close()
 
     def scores(self, state) -> np.ndarray:
-        models = state if self.offpolicy else (state.params, state.obs_stats)
+        models = self.trainer.policy_model(state)
         return np.asarray(self._scores(models), dtype=float)
 
 
@@ -194,7 +193,7 @@ def _policy_episode(trainer, cfg: TrainConfig, actions: str, offpolicy: bool):
     def episode(model, key):
         def act(s, k):
             if offpolicy:
-                return trainer.act(model, s.obs)
+                return trainer.act_with(model, s.obs, k)
             means, log_std, logits, _ = trainer.apply(model, s.obs)[:4]
             drawn = distributions.sample(k, means, log_std, logits)
             steering = np.arange(drawn.shape[-1]) < means.shape[-1]

@@ -66,7 +66,7 @@ def reward_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: 
         replay = None
         if r.disc_replay:
             replay = {k: jnp.zeros((r.disc_replay, p.batch_size) + v.shape) for k, v in dummy.items()}
-        return RewardState(phase.init_phase(), params, disc_optimizer.init(params), replay)
+        return RewardState(phase.init_phase(r), params, disc_optimizer.init(params), replay)
 
     def relabel(schedule: RewardState, tr: dict, model, key: jax.Array) -> tuple[dict, dict]:
         batch = normalised(model, {k: tr[k] for k in DISC_FIELDS})
@@ -140,7 +140,10 @@ def reward_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: 
         met = {}
         if not before:
             schedule, met = discriminator_step(schedule, tr, model, key, demos)
-        new_phase = phase.advance(schedule.phase, r)
+        new_phase = schedule.phase
+        if r.dense_until == "target_reward":  # this rollout's env reward may stop the dense reward for good
+            new_phase = phase.note_target_reward(new_phase, tr["env_reward"].mean(), r)
+        new_phase = phase.advance(new_phase, r)
         return schedule.replace(phase=new_phase), {**met, "beta": phase.beta(new_phase, r)}
 
     def hyperparameters(schedule: RewardState) -> dict:

@@ -18,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from envs.contract import Demonstrator, demonstrator_of, episode_metrics_of
 from jaxphase import distributions
 from jaxphase.config import ConfigError
 from jaxphase.distributions import ActionSpec
@@ -54,14 +55,19 @@ class Demonstrations:
 
 
 def collect(env: Any, spec: ActionSpec, env_id: str, episodes: int, horizon: int, key: jax.Array,
-            noise: float = 0.0, jitter: float = 0.0) -> Demonstrations:
-    """Play `episodes` episodes of `horizon` steps with `env.demonstrator(state, key, noise, jitter)`.
+            noise: float = 0.0, jitter: float = 0.0, demonstrator: Demonstrator | None = None) -> Demonstrations:
+    """Play `episodes` episodes of `horizon` steps with the demonstrator's `act`: `demonstrator`, else the
+    env's (`make_demonstrator(noise=noise, jitter=jitter)`, envs.contract).
 
-    `env` is the raw env (Brax API with a `demonstrator` method). Steps after an episode terminated early
-    are dropped, so M <= episodes x horizon (= for PyFlags and Fetch, which only time out).
+    `env` is the raw env (Brax API). Steps after an episode terminated early are dropped, so
+    M <= episodes x horizon (= for PyFlags and Fetch, which only time out).
     """
-    if not hasattr(env, "demonstrator"):
-        raise DemonstrationsError(f"env {env_id!r} has no rule demonstrator to collect demonstrations from")
+    if demonstrator is None:
+        try:
+            demonstrator = demonstrator_of(env, noise=noise, jitter=jitter)
+        except TypeError:
+            raise DemonstrationsError(f"env {env_id!r} has no rule demonstrator to collect demonstrations from") from None
+    contract = episode_metrics_of(env)
 
     def episode(k):
         k_reset, k_run = jax.random.split(k)
@@ -69,12 +75,12 @@ def collect(env: Any, spec: ActionSpec, env_id: str, episodes: int, horizon: int
 
         def step(carry, k_step):
             s, alive = carry
-            action, log_q = env.demonstrator(s, k_step, noise, jitter)
+            action, log_q = demonstrator.act(s, k_step)
             nxt = env.step(s, action)
             terminal = nxt.done * alive
             out = {"obs": s.obs, "action": distributions.from_env(action, spec), "next_obs": nxt.obs,
                    "terminal": terminal, "log_prob": log_q,
-                   "success": nxt.metrics.get("step_success", nxt.metrics.get("success", jnp.zeros(()))),
+                   "success": contract.step_success(nxt.reward, nxt.metrics),
                    "reward": nxt.reward, "valid": alive}
             return (nxt, alive * (1.0 - nxt.done)), out
 

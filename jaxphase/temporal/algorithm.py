@@ -13,10 +13,10 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from envs.pyflags.rules import constant_log_q
+from envs.contract import Demonstrator, EpisodeMetrics, demonstrator_of, episode_metrics_of
 from jaxphase import distributions
 from jaxphase.algorithm import Algorithm
-from jaxphase.config import LOG_Z_SIGN, TrainConfig
+from jaxphase.config import LOG_Z_SIGN, ConfigError, TrainConfig
 from jaxphase.distributions import ActionSpec
 from jaxphase.temporal import schedule as phase
 from jaxphase.temporal.losses import temporal_loss
@@ -47,13 +47,40 @@ def log_half_width(spec: ActionSpec) -> float:
     return float(np.sum(np.log(0.5 * (np.asarray(spec.high) - np.asarray(spec.low)))))
 
 
-def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: ActionSpec) -> Algorithm:
+def temporal_demonstrator(cfg: TrainConfig, raw_env: Any) -> Demonstrator:
+    """The env's demonstrator with the `temporal:` block's noise settings; its label is the imitation target
+    (`bc_target` rule_intent asks for that label, rule and taken for the clean rule)."""
+    t = cfg.temporal
+    try:
+        return demonstrator_of(raw_env, noise=t.demo_noise, jitter=t.demo_jitter,
+                               per_step=t.demo_noise_mode == "per_step",
+                               label="rule_intent" if t.bc_target == "rule_intent" else "rule", q=t.demo_q)
+    except (TypeError, ValueError) as err:  # no demonstrator, or settings it cannot honour
+        raise ConfigError(f"method=temporal on {cfg.env.name}: {err}") from None
+
+
+def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec: ActionSpec,
+                       demonstrator: Demonstrator | None = None,
+                       episode_metrics: EpisodeMetrics | None = None) -> Algorithm:
+    """`demonstrator`: the rule player that shares control (default: the env's, `temporal_demonstrator`); its
+    `act` gives the action and log q of the steps it takes, its `label` the rule label of every step (needed
+    by bc_target rule / rule_intent; without one the label columns are left out). The window's score is the
+    env's episode score (`EpisodeMetrics`), negated for an env where lower is better."""
     t, p = cfg.temporal, cfg.ppo
     jacobian = log_half_width(spec)
-    demonstrator = jax.vmap(lambda s, k: raw_env.demonstrator(s, k, t.demo_noise, t.demo_jitter,
-                                                              t.demo_noise_mode == "per_step"))
-    rule_action = jax.vmap(raw_env.rule_action)
-    rule_intent = jax.vmap(raw_env.rule_intent) if t.bc_target == "rule_intent" else None
+    demo = demonstrator if demonstrator is not None else temporal_demonstrator(cfg, raw_env)
+    if demo.label is None and t.bc_target != "taken":
+        raise ConfigError(f"temporal.bc_target={t.bc_target!r} labels every step with the rule's clean action, but "
+                         f"the demonstrator has no label (act only): use temporal.bc_target=taken")
+    contract = episode_metrics if episode_metrics is not None else episode_metrics_of(raw_env)
+    sign = 1.0 if contract.higher_is_better else -1.0
+    demonstrator_act = jax.vmap(demo.act)
+    label = jax.vmap(demo.label) if demo.label is not None else None
+    # The distance metrics measure against the clean rule; with the env's own demonstrator and a rule_intent
+    # target that is a second label (kept so that rule_distance and fire_gap mean what they meant before).
+    reference = label
+    if demonstrator is None and t.bc_target == "rule_intent":
+        reference = jax.vmap(demonstrator_of(raw_env, label="rule").label)
     half_width = tuple(0.5 * (h - l) for l, h in zip(spec.low, spec.high))
 
     def init_schedule(key: jax.Array) -> TemporalState:
@@ -66,23 +93,20 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
         # (fold_in(key, 1) equals split(key)[1], which the policy's sample uses inside: start at 3.)
         action = distributions.sample(key, means, log_std, logits)
         log_prob = distributions.log_prob(action, means, log_std, logits)
-        demo_action, log_q = demonstrator(env_state, jax.random.split(jax.random.fold_in(key, 3), p.num_envs))
-        rule = rule_action(env_state)
-        if t.demo_q == "constant":  # the authors' stored constants, in the policy's own (unit) space
-            log_q = constant_log_q(rule, demo_action, t.demo_noise) - jacobian
+        demo_action, log_q = demonstrator_act(env_state, jax.random.split(jax.random.fold_in(key, 3), p.num_envs))
         beta = phase.beta(schedule.phase, t)
         rl = rl_control(t.mixing, beta, env_state.info["steps"], schedule.control, jax.random.fold_in(key, 4),
-                        t.block_steps, cfg.env.horizon)
+                        t.block_steps, raw_env.horizon)
         col = rl[:, None]
         env_action = jnp.where(col, distributions.to_env(action, spec), demo_action)
         stored = jnp.where(col, action, distributions.from_env(demo_action, spec))
         behaviour_log_prob = jnp.where(rl, log_prob, log_q + jacobian)
-        rule_stored = distributions.from_env(rule, spec)
-        extras = {"demo": 1.0 - rl.astype(action.dtype), "rule": rule_stored}
-        if t.bc_target == "rule":
-            extras["bc_action"] = rule_stored
-        elif t.bc_target == "rule_intent":
-            extras["bc_action"] = distributions.from_env(rule_intent(env_state), spec)
+        extras = {"demo": 1.0 - rl.astype(action.dtype)}
+        if label is not None:  # the rule's clean action: the imitation target and the distance metrics' reference
+            extras["rule"] = distributions.from_env(reference(env_state), spec)
+            if t.bc_target != "taken":
+                extras["bc_action"] = (extras["rule"] if reference is label
+                                       else distributions.from_env(label(env_state), spec))
         return stored, env_action, behaviour_log_prob, extras, schedule.replace(control=rl)
 
     def loss(params, net, mb, schedule: TemporalState):
@@ -102,7 +126,7 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
         return {**tr, "reward": tr["reward"] + (t.reward_scale - 1.0) * tr["env_reward"]}, {}
 
     def update_schedule(schedule: TemporalState, finished: dict):
-        new = phase.update_phase(schedule.phase, finished["done"], finished["score"], finished["return"], t)
+        new = phase.update_phase(schedule.phase, finished["done"], sign * finished["score"], finished["return"], t)
         # beta after this rollout's episodes (the next rollout's); rl_fraction is the share this one used.
         metrics = {"beta": phase.beta(new, t), "w_r": new.w_r, "window_score": new.window_score,
                    "phase_episodes": new.episodes.astype(jnp.float32)}
@@ -112,6 +136,6 @@ def temporal_algorithm(cfg: TrainConfig, raw_env: Any, policy_fn: Callable, spec
             metrics["imitation_scale"] = jnp.asarray(imitation_scale(full, t), jnp.float32)
         return schedule.replace(phase=new, full_iterations=full), metrics
 
-    data_keys = ("demo", "rule") + (("bc_action",) if t.bc_target != "taken" else ())
+    data_keys = ("demo",) + (("rule",) if label is not None else ()) + (("bc_action",) if t.bc_target != "taken" else ())
     return Algorithm(init_schedule=init_schedule, behaviour=behaviour, loss=loss, update_schedule=update_schedule,
                      data_keys=data_keys, relabel=scale_reward if t.reward_scale != 1.0 else None)

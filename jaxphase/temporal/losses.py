@@ -97,5 +97,6 @@ def temporal_loss(params, apply_fn, batch, clip_eps: float, vf_coef: float, ent_
         n = means.shape[-1]
         gap = jnp.abs(means - batch["rule"][..., :n]) * jnp.asarray(half_width, means.dtype)
         metrics["rule_distance"] = jnp.mean(gap)
-        metrics["fire_gap"] = jnp.mean(jnp.abs(jax.nn.sigmoid(logits) - batch["rule"][..., n:]))
+        if logits.shape[-1]:  # the binary dims (PyFlags' fire); an env without them has no gap
+            metrics["fire_gap"] = jnp.mean(jnp.abs(jax.nn.sigmoid(logits) - batch["rule"][..., n:]))
     return loss, metrics

@@ -16,10 +16,11 @@ import jax
 import jax.numpy as jnp
 import optax
 
+from jaxphase import distributions, method_record
 from jaxphase.algorithm import Algorithm
-from jaxphase.config import TrainConfig
-from jaxphase.envs_registry import make_env
-from jaxphase.methods import INTRINSIC_VALUE_METHODS, make_algorithm
+from jaxphase.config import ConfigError, TrainConfig
+from jaxphase.envs_registry import make_env, prepare_env
+from jaxphase.methods import make_algorithm
 from jaxphase.networks import ActorCritic
 from jaxphase.normalization import RunningStats
 from jaxphase.ppo.losses import gae
@@ -46,10 +47,24 @@ class Trainer:
     action_spec: Any
     algorithm: Algorithm
     demonstrations: Any = None  # reward phasing: the `Demonstrations` its discriminator trains against
+    demonstrator: Any = None  # the `envs.contract.Demonstrator` given to make_train (None: the env's own)
     # chunk with the algorithm's shared arrays as an argument: jit(vmap(chunk_shared, in_axes=(0, None)))
     # gives every seed the same single copy (the driver's way; `chunk` closes over them instead)
     chunk_shared: Callable[[TrainState, Any], tuple[TrainState, dict]] | None = None
     optimizer: Any = None
+    stochastic_policy: bool = True  # the trained policy is a distribution (sample or its mode); see `act_with`
+
+    def policy_model(self, state: TrainState) -> tuple:
+        """What acting reads of a (seed's, or batched) train state: (params, obs_stats)."""
+        return state.params, state.obs_stats
+
+    def act_with(self, model: tuple, obs: jax.Array, key: jax.Array, sample: bool = False) -> jax.Array:
+        """The trained policy's env action on `obs`: its mode, or (`sample`) a draw as in training. The one way
+        to act with a trained policy, on this trainer and the off-policy one (`OffPolicyTrainer.act_with`)."""
+        means, log_std, logits, _ = self.apply(model, obs)
+        action = (distributions.sample(key, means, log_std, logits) if sample
+                  else distributions.mode(means, log_std, logits))
+        return distributions.to_env(action, self.action_spec)
 
 
 def make_optimizer(cfg: TrainConfig) -> optax.GradientTransformation:
@@ -66,15 +81,21 @@ def with_learning_rate(opt_state, learning_rate: jax.Array):
     return (clip_state, adam_state._replace(hyperparams=hyper))
 
 
-def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
+def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, demonstrator: Any = None) -> Trainer:
     """The pure functions of `cfg`. Reward phasing (`method: reward`) trains against `demonstrations`:
     given here, else read from `reward.demo_file`, else collected now from the env's rule demonstrator
-    (`reward.demo_episodes` episodes, key from `run.seed`)."""
+    (`reward.demo_episodes` episodes, key from `run.seed`).
+
+    `env`: your own Brax-API env instead of the one `cfg.env` names (docs/extending.md; it needs the
+    `envs.contract` attributes), and `demonstrator`: your `envs.contract.Demonstrator` instead of the env's
+    `make_demonstrator` (the config's noise settings then do not apply: yours has its own)."""
     p = cfg.ppo
-    raw_env, spec = make_env(cfg.env)
-    env = brax_training.EpisodeWrapper(raw_env, episode_length=cfg.env.horizon, action_repeat=1)
+    raw_env, spec = make_env(cfg.env) if env is None else prepare_env(env, cfg.env)
+    if demonstrator is not None:
+        check_demonstrator(demonstrator, raw_env, spec)
+    env = brax_training.EpisodeWrapper(raw_env, episode_length=raw_env.horizon, action_repeat=1)
     network = ActorCritic(cfg.network, spec.n_continuous, spec.n_binary,
-                          intrinsic_value=cfg.method in INTRINSIC_VALUE_METHODS)
+                          intrinsic_value=method_record.get(cfg.method).intrinsic_value)
     optimizer = make_optimizer(cfg)
 
     def _net(model, obs, method=None):
@@ -86,9 +107,9 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
     policy = lambda model, obs: _net(model, obs, ActorCritic.policy)
     value = lambda model, obs: _net(model, obs, ActorCritic.value)
     critic = lambda model, obs: _net(model, obs, ActorCritic.values)  # every value head: (..., heads)
-    if cfg.method == "reward" and demonstrations is None:
-        demonstrations = demonstrations_for(cfg, raw_env, spec)
-    algo = make_algorithm(cfg, raw_env, policy, spec, demonstrations)
+    if method_record.get(cfg.method).saves_demonstrations and demonstrations is None:
+        demonstrations = demonstrations_for(cfg, raw_env, spec, demonstrator)
+    algo = make_algorithm(cfg, raw_env, policy, spec, demonstrations, demonstrator)
     rollout = make_rollout(env, algo.behaviour, value, p.num_envs, p.unroll_length, p.gamma, algo.needs_next_obs)
     batch = p.batch_size
     minibatch = batch // p.num_minibatches
@@ -199,10 +220,27 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None) -> Trainer:
         return jax.lax.scan(lambda s, _: iteration(s), state, None, length=n_chunks * cfg.run.chunk_iterations)
 
     return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec, algo, demonstrations,
-                   chunk_shared, optimizer)
+                   demonstrator, chunk_shared, optimizer)
 
 
-def demonstrations_for(cfg: TrainConfig, raw_env: Any, spec: Any):
+def check_demonstrator(demonstrator: Any, raw_env: Any, spec: Any) -> None:
+    """A one-line error for a demonstrator that is not an `envs.contract.Demonstrator` or whose actions do not
+    have the env's shape (traced once with abstract values: nothing runs)."""
+    from envs.contract import Demonstrator
+
+    if not isinstance(demonstrator, Demonstrator):
+        raise ConfigError(f"demonstrator: expected an envs.contract.Demonstrator, got {type(demonstrator).__name__}")
+    state = jax.eval_shape(raw_env.reset, jax.random.PRNGKey(0))
+    shapes = {"act": jax.eval_shape(demonstrator.act, state, jax.random.PRNGKey(0))[0].shape}
+    if demonstrator.label is not None:
+        shapes["label"] = jax.eval_shape(demonstrator.label, state).shape
+    for name, shape in shapes.items():
+        if tuple(shape) != (spec.size,):
+            raise ConfigError(f"demonstrator.{name} gives actions of shape {tuple(shape)}, the env's actions have "
+                              f"shape ({spec.size},)")
+
+
+def demonstrations_for(cfg: TrainConfig, raw_env: Any, spec: Any, demonstrator: Any = None):
     """Reward phasing's demonstrations: `reward.demo_file` (checked against the env) or freshly collected."""
     from jaxphase.reward import demonstrations as demos
 
@@ -211,4 +249,4 @@ def demonstrations_for(cfg: TrainConfig, raw_env: Any, spec: Any):
         return demos.load(r.demo_file, cfg.env.name, raw_env.observation_size, spec.size)
     key = jax.random.fold_in(jax.random.PRNGKey(cfg.run.seed), 0xDE70)
     return demos.collect(raw_env, spec, cfg.env.name, r.demo_episodes, raw_env.horizon, key, r.demo_noise,
-                         r.demo_jitter)
+                         r.demo_jitter, demonstrator)
