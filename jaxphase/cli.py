@@ -449,7 +449,8 @@ def _reproduce(args: argparse.Namespace) -> int:
             from jaxphase.reproduce.fetch_temporal import format_summary, reproduce_fetch_temporal
 
             if rows is not None:
-                raise ConfigError("--rows is for pyflags-temporal and fetch-reward; fetch-temporal trains TP V1 and PPO")
+                raise ConfigError("--rows is for pyflags-temporal and fetch-reward; fetch-temporal trains TP V1, "
+                                  "PPO + BC, TP act-only and PPO")
             rep = reproduce_fetch_temporal(args.env, args.scale, args.seeds or 2, args.out, args.results, args.resume,
                                            args.eval_episodes, show_progress=not args.quiet, steps=args.steps)
             print(format_summary(rep.summary))

@@ -184,6 +184,7 @@ def test_the_curriculum_rows_differ_from_our_default_tp_only_in_what_they_name()
     assert {m for m, a in labels.items() if a == "none"} == {"PPO", "RND"}
     assert assumes(method_config("TP V1", "paper", 1)) == "act-only"  # the appendix's TP: no rule label
     assert [m for m in CURRICULUM if labels[m] == "act-only"] == ["TP act-only", "BC then PPO", "TP V1 appendix"]
+    assert labels["RP V1"] == "act-only"  # recorded demonstrations train its discriminator
 
 
 def test_every_curriculum_row_trains_one_iteration_at_smoke_size_with_finite_losses():
@@ -198,6 +199,30 @@ def test_every_curriculum_row_trains_one_iteration_at_smoke_size_with_finite_los
         trainer = make_trainer(method_config(name, "smoke", seeds=1))
         _, metrics = jax.jit(trainer.iteration)(trainer.init(jax.random.PRNGKey(0)))
         assert np.isfinite(float(metrics["loss"])) and float(metrics["imitation_loss"]) != 0.0, name
+
+
+def test_reward_phasing_on_pyflags_row_has_the_tables_budget_and_demonstrator_and_trains():
+    """RP V1 (reward_temporal_cpu.yaml): the curriculum table's budget and protocol, recorded episodes of the
+    table's demonstrator for its discriminator; one iteration at smoke size gives a finite loss and moves the
+    discriminator."""
+    import jax
+
+    from jaxphase.reproduce.pyflags_temporal import method_config
+    from jaxphase.runs import make_trainer
+
+    rp, tp, ppo = (load_config(preset(m, "cpu")) for m in ("RP V1", "TP V1", "PPO"))
+    assert rp.method == "reward" and rp.ppo.total_steps == tp.ppo.total_steps == ppo.ppo.total_steps
+    assert rp.env == ppo.env and rp.network == tp.network and rp.run.seeds == tp.run.seeds
+    assert (rp.reward.demo_noise, rp.reward.demo_jitter) == (tp.temporal.demo_noise, tp.temporal.demo_jitter)
+    assert rp.reward.update_every * round(1 / rp.reward.alpha) < rp.iterations  # beta reaches 1 inside the run
+    cfg = method_config("RP V1", "smoke", seeds=1)
+    trainer = make_trainer(cfg)  # collects its 2 smoke demonstrations of the 0.2-noisy rule player
+    state = trainer.init(jax.random.PRNGKey(0))
+    new, metrics = jax.jit(trainer.iteration)(state)
+    assert np.isfinite(float(metrics["loss"]))
+    moved = jax.tree_util.tree_map(lambda a, b: float(np.abs(np.asarray(a) - np.asarray(b)).max()),
+                                   state.schedule.disc_params, new.schedule.disc_params)
+    assert max(jax.tree_util.tree_leaves(moved)) > 0.0
 
 
 def _write_metrics(path, seeds_rows):

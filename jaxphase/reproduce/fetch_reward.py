@@ -22,7 +22,8 @@ from typing import Callable
 import jax
 import numpy as np
 
-from jaxphase.config import ConfigError, TrainConfig, load_config
+from jaxphase import method_record
+from jaxphase.config import ConfigError, TrainConfig, load_config, load_preset
 from jaxphase.logs import read_metrics
 from jaxphase.reproduce.pyflags_temporal import Reproduction, _cores, refuse_existing_runs
 
@@ -71,7 +72,11 @@ def methods(task: str) -> dict[str, tuple[Stage, ...]]:
     }
 
 
-OFFPOLICY_STEMS = ("her_demos", "sail")
+def off_policy(path: Path) -> bool:
+    """Whether a preset's method trains with the off-policy loop (its record's trainer kind, not its name)."""
+    return method_record.is_off_policy(load_preset(path)[0].get("method", TrainConfig.method))
+
+
 # The rows a call trains when --rows is not given: issue 21's comparison. The baselines (HER+demos, SAIL, RND)
 # train with --rows all or by name; with them a CPU-scale call takes about 3 hours instead of under 90 minutes.
 DEFAULT_ROWS = ("RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO", "authors' chain")
@@ -127,12 +132,13 @@ def stage_config(task: str, stage: Stage, scale: str, seeds: int, steps: int | N
     stages split it); the off-policy rows keep their presets' budgets."""
     path = preset_path(task, stage.stem, scale)
     overrides = [f"run.seeds={seeds}"]
-    if scale == "smoke" and stage.stem in OFFPOLICY_STEMS:
+    offpolicy = off_policy(path)
+    if scale == "smoke" and offpolicy:
         overrides += SMOKE_OFFPOLICY + SMOKE_DEMOS[stage.stem]
     elif scale == "smoke":
         overrides += SMOKE + SMOKE_REWARD + (SMOKE_PRETRAIN if stage.stem == "reward_warm" else [])
     overrides += list(stage.overrides)
-    if steps is not None and stage.stem not in OFFPOLICY_STEMS:
+    if steps is not None and not offpolicy:
         overrides.append(f"ppo.total_steps={steps}")
     cfg = load_config(path, overrides)
     if stage.steps_share > 1:

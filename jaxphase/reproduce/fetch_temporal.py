@@ -1,15 +1,20 @@
 """`jaxphase reproduce fetch-temporal`: temporal phasing on Fetch, a cell of the matrix the paper left empty
 (it phases Fetch by reward only).
 
-Trains TP V1 from scratch (`configs/fetch_<task>/temporal_cpu.yaml`: our default TP's options, the per-step
-noisy rule player sharing control) and PPO from scratch on the sparse reward (`ppo_cpu.yaml`), the same seeds
-and env steps, through the same driver as `jaxphase train` (logs, checkpoints, `--resume`). Then each seed's
-policy alone plays on the training protocol (actions sampled as in training, and the mean action), and the
-noisy demonstrator and the clean rule play on the same protocol. Writes
-`docs/results/fetch-temporal-<task>.json` (`--results` elsewhere; `-smoke` at smoke scale) with, per row,
-`policy_step_success` (+ `_se`, per seed, with the mean action too), `seeds_at_beta_1`, `final_beta_per_seed`,
-`mean_training_success`; at the top `demonstrator_return` (+ `_se`: the noisy player's episode score, steps at
-the goal per episode), `demonstrator_step_success` and `rule_step_success`.
+Trains, the same seeds and env steps for every row, grouped by what they assume of the demonstrator: TP V1
+from scratch (`configs/fetch_<task>/temporal_cpu.yaml`: our default TP's options, the per-step noisy rule player
+sharing control, BC toward the rule's action on every step: a queryable rule); PPO + BC (`ppo_bc_cpu.yaml`: the
+same imitation term with beta 1 from the first step, the row that isolates the curriculum); TP act-only
+(`temporal_act_only_cpu.yaml`: BC only on the demonstrator's own steps, toward the action it played: the paper's
+assumption); PPO from scratch on the sparse reward (`ppo_cpu.yaml`: none). All through the same driver as
+`jaxphase train` (logs, checkpoints, `--resume`). Then each seed's policy alone plays on the training protocol
+(actions sampled as in training, and the mean action), and the noisy demonstrator and the clean rule play on the
+same protocol. Writes `docs/results/fetch-temporal-<task>.json` (`--results` elsewhere; `-smoke` at smoke scale)
+with, per row, `assumes`, `policy_step_success` (+ `_se`, per seed, with the mean action too),
+`seeds_at_beta_1`, `final_beta_per_seed`, `mean_training_success` (+ `_se`, per seed); `curriculum_effect`: TP
+V1 minus PPO + BC on both scores, with the standard error of the difference; at the top `demonstrator_return`
+(+ `_se`: the noisy player's episode score, steps at the goal per episode), `demonstrator_step_success` and
+`rule_step_success`.
 """
 
 from __future__ import annotations
@@ -24,12 +29,13 @@ import numpy as np
 from jaxphase.config import ConfigError, load_config
 from jaxphase.logs import read_metrics
 from jaxphase.reproduce.fetch_reward import mean_training_success, policy_step_success, step_curves
-from jaxphase.reproduce.pyflags_temporal import Reproduction, _cores
+from jaxphase.reproduce.pyflags_temporal import Reproduction, _cores, assumes
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 TASKS = ("pick-and-place", "slide")
 SCALES = ("cpu", "smoke")
-ROWS = {"TP V1": "temporal_cpu", "PPO": "ppo_cpu"}
+ROWS = {"TP V1": "temporal_cpu", "PPO + BC": "ppo_bc_cpu", "TP act-only": "temporal_act_only_cpu",
+        "PPO": "ppo_cpu"}
 SMOKE = ["network.hidden=[16, 16]", "ppo.num_envs=4", "ppo.unroll_length=16", "ppo.num_minibatches=2",
          "ppo.update_epochs=1", "ppo.total_steps=192", "run.chunk_iterations=3", "run.checkpoint_every=1",
          "run.eval_episodes=1", "temporal.window=2"]
@@ -69,13 +75,14 @@ def reproduce_fetch_temporal(task: str = "pick-and-place", scale: str = "cpu", s
         sampled = policy_step_success(run, episodes)
         mean_action = policy_step_success(run, episodes, sample=False)
         final_beta = [float(c["beta"][-1]) for c in curves]
-        spread = float(np.std(sampled, ddof=1) / math.sqrt(len(sampled))) if len(sampled) > 1 else 0.0
-        rows[row] = {"preset": f"configs/fetch_{task.replace('-', '_')}/{stem}.yaml",
+        spread = _se(sampled)
+        rows[row] = {"preset": f"configs/fetch_{task.replace('-', '_')}/{stem}.yaml", "assumes": assumes(cfg),
                      "policy_step_success": float(np.mean(sampled)), "policy_step_success_se": spread,
                      "policy_step_success_per_seed": sampled, "policy_step_success_mean_action": mean_action,
                      "seeds_at_beta_1": int(sum(b >= 1.0 for b in final_beta)), "final_beta_per_seed": final_beta,
                      "mean_training_success": float(np.mean(mean_training_success(curves))),
-                     "mean_training_success_per_seed": mean_training_success(curves)}
+                     "mean_training_success_per_seed": mean_training_success(curves),
+                     "mean_training_success_se": _se(mean_training_success(curves))}
         r = rows[row]
         say(f"    policy alone: per-step success {r['policy_step_success']:.3f} (seeds "
             f"{', '.join(f'{x:.3f}' for x in sampled)}), seeds at beta 1: {r['seeds_at_beta_1']}/{seeds}")
@@ -89,14 +96,21 @@ def reproduce_fetch_temporal(task: str = "pick-and-place", scale: str = "cpu", s
         "env": f"fetch-{task}", "scale": scale, "seeds": seeds, "horizon": horizon,
         "demonstrator_return": demo, "demonstrator_return_se": demo_se,
         "demonstrator_step_success": demo / horizon, "rule_step_success": rule / horizon,
-        "rule_step_success_se": rule_se / horizon, "rows": rows, "wall_s": round(time.perf_counter() - t0, 1),
+        "rule_step_success_se": rule_se / horizon, "rows": rows,
+        "curriculum_effect": curriculum_effect(rows["TP V1"], rows["PPO + BC"]),
+        "wall_s": round(time.perf_counter() - t0, 1),
         "machine": f"{_cores()} cores",
         "definitions": {
             "demonstrator_return": "the noisy demonstrator's episode score (steps at the goal per episode, of the "
                                    "horizon) over 16 x eval episodes: the player TP mixes with",
             "policy_step_success": "mean over seeds of each seed's policy alone (actions sampled as in training) "
                                    "over eval episodes; _se: the seeds' standard error",
-            "seeds_at_beta_1": "seeds whose beta ended at 1 (PPO counts as 1: no phasing)",
+            "seeds_at_beta_1": "seeds whose beta ended at 1 (PPO and PPO + BC count as 1: no phasing)",
+            "assumes": "what the row needs of the demonstrator: 'queryable rule' (a label in any state), "
+                       "'act-only' (its actions while it plays, and q), 'none'",
+            "curriculum_effect": "TP V1 minus PPO + BC (the same imitation term, no phasing), on the policy alone "
+                                 "and on the mean training success; _se: the difference's standard error from "
+                                 "the two rows' seed standard errors",
         },
     }
     results.mkdir(parents=True, exist_ok=True)
@@ -105,12 +119,28 @@ def reproduce_fetch_temporal(task: str = "pick-and-place", scale: str = "cpu", s
     return Reproduction(summary, None, path)
 
 
+def _se(values: list[float]) -> float:
+    return float(np.std(values, ddof=1) / math.sqrt(len(values))) if len(values) > 1 else 0.0
+
+
+def curriculum_effect(tp: dict, ppo_bc: dict) -> dict:
+    """TP V1 minus PPO + BC on both scores, each with the standard error of the difference (independent seeds)."""
+    out = {}
+    for key in ("policy_step_success", "mean_training_success"):
+        out[key] = tp[key] - ppo_bc[key]
+        out[f"{key}_se"] = math.hypot(_se(tp[f"{key}_per_seed"]), _se(ppo_bc[f"{key}_per_seed"]))
+    return out
+
+
 def format_summary(summary: dict) -> str:
-    lines = [f"{'row':<8} {'policy alone':>13} {'per seed':>20} {'beta 1':>7} {'mean train':>11}"]
+    lines = [f"{'row':<12} {'assumes':<15} {'policy alone':>13} {'per seed':>20} {'beta 1':>7} {'mean train':>11}"]
     for name, r in summary["rows"].items():
         seeds = ", ".join(f"{x:.3f}" for x in r["policy_step_success_per_seed"])
-        lines.append(f"{name:<8} {r['policy_step_success']:>13.3f} {seeds:>20} {r['seeds_at_beta_1']:>7} "
-                     f"{r['mean_training_success']:>11.3f}")
+        lines.append(f"{name:<12} {r['assumes']:<15} {r['policy_step_success']:>13.3f} {seeds:>20} "
+                     f"{r['seeds_at_beta_1']:>7} {r['mean_training_success']:>11.3f}")
+    e = summary["curriculum_effect"]
+    lines.append(f"TP V1 - PPO + BC: policy alone {e['policy_step_success']:+.3f} +- {e['policy_step_success_se']:.3f}, "
+                 f"mean training {e['mean_training_success']:+.3f} +- {e['mean_training_success_se']:.3f}")
     lines.append(f"noisy demonstrator: per-step success {summary['demonstrator_step_success']:.3f}; clean rule "
                  f"{summary['rule_step_success']:.3f}")
     return "\n".join(lines)

@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxphase import method_record
-from jaxphase.config import ConfigError, TrainConfig, load_config
+from jaxphase.config import ConfigError, TrainConfig, load_config, load_preset
 from jaxphase.evaluate import demonstrator_score, game_score
 from jaxphase.logs import read_metrics
 
@@ -56,14 +56,15 @@ METHODS = {
     "PPO + BC anneal": "ppo_bc_anneal",
     "TP V1 filtered BC": "temporal_filtered",
     "PPO + filtered BC": "ppo_filtered_bc",
+    # Reward phasing on PyFlags, a cell the paper left empty: `--rows "RP V1,PPO"` (not a default row).
+    "RP V1": "reward_temporal",
 }
 BASELINES = ("HER+demos", "SAIL", "RND")
-OFFPOLICY = ("HER+demos", "SAIL")
 # What each row needs of the demonstrator: only its actions while it plays (and q: the paper's assumption),
 # a rule that labels any state the policy visits, or nothing.
 ACT_ONLY, QUERYABLE, NONE = "act-only", "queryable rule", "none"
 CPU_ONLY = ("TP act-only", "BC then PPO", "PPO + BC", "DAgger", "TP V1 anneal", "PPO + BC anneal",
-            "TP V1 filtered BC", "PPO + filtered BC")
+            "TP V1 filtered BC", "PPO + filtered BC", "RP V1")
 # The default rows at CPU scale: grouped by what they assume (issue 38), then the rows of the imitation terms
 # that step aside, each with its PPO comparison row. `--rows all` adds the paper's variants and baselines.
 CURRICULUM = ("TP act-only", "BC then PPO", "TP V1 appendix", "TP V1", "PPO + BC", "DAgger", "PPO", "RND",
@@ -102,13 +103,19 @@ def preset(method: str, scale: str) -> Path:
     return CONFIGS / f"{stem}.yaml"
 
 
+def off_policy(method: str, scale: str) -> bool:
+    """Whether a row's preset trains with the off-policy loop (its method record's trainer kind)."""
+    return method_record.is_off_policy(load_preset(preset(method, scale))[0].get("method", TrainConfig.method))
+
+
 def method_config(method: str, scale: str, seeds: int) -> TrainConfig:
-    if scale == "smoke" and method in OFFPOLICY:
+    offpolicy = off_policy(method, scale)
+    if scale == "smoke" and offpolicy:
         return load_config(preset(method, scale), [f"run.seeds={seeds}"] + SMOKE_OFFPOLICY + SMOKE_DEMOS[method])
     overrides = [f"run.seeds={seeds}"] + {"smoke": SMOKE, "demo": DEMO}.get(scale, [])
-    if scale == "smoke" and method == "BC then PPO":
+    if scale == "smoke" and method in ("BC then PPO", "RP V1"):
         overrides += SMOKE_PRETRAIN
-    if scale != "paper" and method not in OFFPOLICY:
+    if scale != "paper" and not offpolicy:
         # every checkpoint kept (a few MB each here): the policy alone is measured at points on the way
         # (`policy_scores_over_training`). Not for the off-policy rows, whose state holds the replay (163 MB a
         # seed), nor at paper scale (1,465 checkpoints a run): there only the last few are kept and measured.

@@ -28,6 +28,11 @@ def check(cfg) -> None:
                           f"or leave it empty to collect the demonstrations when training starts)")
 
 
+def assumes(cfg) -> str:
+    """Recorded demonstrations train the discriminator: act-only, unless a DAgger warm start queried the rule."""
+    return "queryable rule" if cfg.pretrain.dagger_rounds > 0 else "act-only"
+
+
 def check_init_from(src, dst) -> str | None:
     """The discriminator is carried from a reward-phasing run: its layers must match."""
     if src.reward.disc_hidden != dst.reward.disc_hidden:
@@ -38,5 +43,6 @@ def check_init_from(src, dst) -> str | None:
 RECORD = register(MethodRecord(
     name="reward", build=build, section="reward", needs_demonstrator=True, saves_demonstrations=True,
     phased=True, carried_schedule=("disc_params", "disc_opt_state"), check=check, check_init_from=check_init_from,
+    assumes=assumes,
     sweepable=("reward.alpha", "reward.late_beta", "reward.late_alpha", "reward.late_learning_rate",
                "reward.late_ent_coef", "reward.w_init", "reward.disc_learning_rate", "reward.disc_label_smoothing")))
