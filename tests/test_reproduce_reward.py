@@ -111,6 +111,31 @@ def test_every_row_builds_its_stage_configs_at_every_scale(task):
                 assert cfg.run.seeds == 3 and cfg.env.name == f"fetch-{task}", (scale, m, st.run)
 
 
+
+@pytest.mark.parametrize("scale", ["cpu", "paper"])
+def test_each_rows_assumption_is_read_from_its_stages_and_the_warm_start(scale):
+    """The labels the results table shows, derived from configs (no table of names in the package): the warm
+    rows inherit the warm start's DAgger (a queryable rule), the recorded-demonstration rows are act-only."""
+    import dataclasses
+
+    from jaxphase.reproduce.fetch_reward import row_assumes, stage_config, warm_start_config
+    from jaxphase.reproduce.pyflags_temporal import assumes
+
+    expected = {"RP V1": "queryable rule", "RP V2": "queryable rule", "PPO (warm start)": "queryable rule",
+                "RP V1 appendix": "act-only", "PPO": "none", "authors' chain": "act-only", "HER+demos": "act-only",
+                "SAIL": "act-only", "RND": "none"}
+    warm = warm_start_config("pick-and-place", scale, 1)
+    labels = {}
+    for m, stages in methods("pick-and-place").items():
+        configs = {st.run: stage_config("pick-and-place", st, scale, 1) for st in stages}
+        labels[m] = row_assumes(stages, configs, warm)
+    assert labels == expected
+    no_dagger = dataclasses.replace(warm, pretrain=dataclasses.replace(warm.pretrain, dagger_rounds=0))
+    assert (assumes(warm), assumes(no_dagger)) == ("queryable rule", "act-only")  # the two pretrain-only rows
+    stages = methods("pick-and-place")["RP V1"]
+    configs = {st.run: stage_config("pick-and-place", st, scale, 1) for st in stages}
+    assert row_assumes(stages, configs, no_dagger) == "act-only"  # a warm start without DAgger asks no more
+
 def test_default_rows_and_steps_give_the_cpu_budget_that_fits_90_minutes(tmp_path, capsys):
     from jaxphase.reproduce.fetch_reward import CPU_STEPS, DEFAULT_ROWS, default_steps, select_rows, stage_config
 
@@ -153,6 +178,8 @@ def test_reproduce_fetch_reward_smoke_writes_its_rows_figure_and_json(tmp_path, 
                                  show_progress=False, rows=SMOKE_ROWS)
     s = json.loads(rep.json.read_text())
     assert set(s["methods"]) == set(SMOKE_ROWS) | {"BC + DAgger (warm start)", "BC"} and s["rows_pending"] == []
+    table = (tmp_path / "fetch-reward-pick-and-place-smoke.md").read_text().splitlines()
+    assert [line.split(" | ")[0][2:] for line in table[2:-2]] == list(s["methods"])  # the Markdown table's rows
     assert list(seen["json"]["methods"]) == ["RP V1", "PPO", "authors' chain", "BC + DAgger (warm start)", "BC"] and seen["figure"]
     assert seen["json"]["rows_pending"] == ["SAIL"]
     assert {"rows_pending", "wall_s", "train_wall_s", "final_success", "final_episode_success"} <= set(s["definitions"])

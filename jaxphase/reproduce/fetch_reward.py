@@ -25,7 +25,8 @@ import numpy as np
 from jaxphase import method_record
 from jaxphase.config import ConfigError, TrainConfig, load_config, load_preset
 from jaxphase.logs import read_metrics
-from jaxphase.reproduce.pyflags_temporal import Reproduction, _cores, refuse_existing_runs
+from jaxphase.reproduce.pyflags_temporal import ACT_ONLY, NONE, QUERYABLE, Reproduction, _cores, assumes, \
+    refuse_existing_runs
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 TASKS = ("pick-and-place", "slide")
@@ -90,11 +91,20 @@ CPU_STEPS = 307_200
 WARM_ROW, BC_ROW = "BC + DAgger (warm start)", "BC"
 BC_ONLY = "bc-only"  # the plain-BC pretraining's run directory under --out
 METHODS = tuple(methods("pick-and-place")) + (WARM_ROW, BC_ROW)
-# What each row needs of the demonstrator (as jaxphase.reproduce.pyflags_temporal.ASSUMES): the warm rows start
-# from BC + DAgger, which labels the clone's states with the rule; the others use recorded demonstrations only.
-ASSUMES = {"RP V1": "queryable rule", "RP V2": "queryable rule", "PPO (warm start)": "queryable rule",
-           "RP V1 appendix": "act-only", "PPO": "none", "authors' chain": "act-only", "HER+demos": "act-only",
-           "SAIL": "act-only", "RND": "none", WARM_ROW: "queryable rule", BC_ROW: "act-only"}
+# How much each assumption asks of the demonstrator: a row assumes the most that any of its stages does.
+STRENGTH = {NONE: 0, ACT_ONLY: 1, QUERYABLE: 2}
+
+
+def row_assumes(stages: tuple[Stage, ...], configs: dict[str, TrainConfig], warm_cfg: TrainConfig) -> str:
+    """What a row needs of the demonstrator, read from its stages' configs and, for a row that starts from the
+    shared warm start, from the warm start's config too (its DAgger rounds label the clone's states with the
+    rule, so every warm row assumes a queryable rule although its own config turns pretraining off)."""
+    labels = [assumes(configs[st.run]) for st in stages]
+    if any(st.init_from == WARM_START for st in stages):
+        labels.append(assumes(warm_cfg))
+    return max(labels, key=STRENGTH.__getitem__)
+
+
 # smoke: seconds per method, to check the pipeline (tests use it); not a result.
 SMOKE = ["network.hidden=[16, 16]", "ppo.num_envs=4", "ppo.unroll_length=16", "ppo.num_minibatches=2",
          "ppo.update_epochs=1", "ppo.total_steps=384", "run.chunk_iterations=3", "run.checkpoint_every=2"]
@@ -519,6 +529,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                      bc=bc_row["final_success"], bc_only=plain_row["final_success"])
         path = results / f"{stem}.json"
         path.write_text(json.dumps(summary, indent=1))
+        (results / f"{stem}.md").write_text(markdown_table(summary) + "\n")
         return Reproduction(summary, fig, path)
 
     rep = None
@@ -544,7 +555,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         per_seed[m] = finals
         training = mean_training_success(curves[m])
         methods_out[m] = {
-            "assumes": ASSUMES[m],
+            "assumes": row_assumes(stages, configs, warm_cfg),
             "final_success": float(np.mean(finals)), "final_success_per_seed": finals,
             "mean_training_success": float(np.mean(training)), "mean_training_success_per_seed": training,
             **rule_level_columns(curves[m], rule_level),
@@ -580,7 +591,7 @@ def pretrained_row(run: Path, pretrain: dict, cfg: TrainConfig, eval_episodes: i
     rounds = pretrain.get("dagger_step_success_per_seed")  # per seed: the clone's play before each round, and after
     training = [float(np.mean(r)) for r in rounds] if rounds else list(sampled)
     return {
-        "assumes": ASSUMES[WARM_ROW if cfg.pretrain.dagger_rounds else BC_ROW],
+        "assumes": assumes(cfg),
         "final_success": float(np.mean(sampled)), "final_success_per_seed": sampled,
         "seed_spread": float(np.max(sampled) - np.min(sampled)),
         "mean_training_success": float(np.mean(training)), "mean_training_success_per_seed": training,
@@ -590,6 +601,32 @@ def pretrained_row(run: Path, pretrain: dict, cfg: TrainConfig, eval_episodes: i
         "presets": [str(preset_path(task, "reward_warm", scale).relative_to(CONFIGS.parent))],
         "overrides": [[] if cfg.pretrain.dagger_rounds else ["pretrain.dagger_rounds=0"]],
     }
+
+
+def markdown_table(summary: dict) -> str:
+    """The summary as the Markdown table of docs/results.md: a row per method with what it assumes, its final
+    and mean training per-step success (per seed), its updates below the rule player and its steps to reach it."""
+    def seeds(values, spec=".3f"):
+        return ", ".join(format(v, spec) for v in values)
+
+    def steps(values):
+        return ", ".join("never" if v is None else f"{v:,}" for v in values)
+
+    lines = ["| row | assumes | final per-step success (seeds) | mean training success (seeds) | updates below the "
+             "rule player | env steps to the rule player's level (seeds) |", "| --- | --- | --- | --- | --- | --- |"]
+    for m, r in summary["methods"].items():
+        below, reach = "-", "-"
+        if "below_rule_share" in r:
+            below = f"{r['below_rule_share']:.0%} ({seeds(r['below_rule_share_per_seed'], '.0%')})"
+            reach = steps(r["steps_to_rule_per_seed"])
+        lines.append(f"| {m} | {r['assumes']} | **{r['final_success']:.3f}** ({seeds(r['final_success_per_seed'])}) "
+                     f"| **{r['mean_training_success']:.3f}** ({seeds(r['mean_training_success_per_seed'])}) | "
+                     f"{below} | {reach} |")
+    lines.append(f"| rule player | | **{summary['demonstrator_success']:.3f}** +- "
+                 f"{summary['demonstrator_success_se']:.3f} | | | |")
+    lines.append(f"| zero actions / uniform random actions | | **{summary['idle_success']:.3f}** / "
+                 f"**{summary['random_success']:.3f}** | | | |")
+    return "\n".join(lines)
 
 
 def format_summary(summary: dict) -> str:
