@@ -1,6 +1,6 @@
 """Memory of reward phasing's demonstrations per seed: shared (one unbatched argument) against a copy per seed.
 
-    python benchmarks/demo_memory.py [--config configs/fetch_pick_and_place/reward_authors_cpu.yaml]
+    python benchmarks/demo_memory.py [--config configs/fetch-pick-and-place/reward_authors_cpu.yaml]
                                      [--seeds 1 2 4]
 
 For each seed count, compiles (does not run) the driver's chunk `jit(vmap(chunk_shared, in_axes=(0, None)))`
@@ -35,7 +35,7 @@ def nbytes(tree) -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", default="configs/fetch_pick_and_place/reward_authors_cpu.yaml")
+    ap.add_argument("--config", default="configs/fetch-pick-and-place/reward_authors_cpu.yaml")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 4])
     args = ap.parse_args()
     cfg = load_config(args.config)

@@ -1,8 +1,8 @@
 """The episode score of a preset's demonstrator (its noisy rule player, as temporal phasing mixes with it) and
 of the clean rule, on the preset's own protocol: what sets a TP preset's `temporal.threshold`.
 
-    python benchmarks/demonstrator_scores.py configs/fetch_pick_and_place/temporal_cpu.yaml \
-        configs/fetch_slide/temporal_cpu.yaml [--episodes 512]
+    python benchmarks/demonstrator_scores.py configs/fetch-pick-and-place/temporal_cpu.yaml \
+        configs/fetch-slide/temporal_cpu.yaml [--episodes 512]
 
 Prints one line per preset: mean +- standard error over the episodes, both players on the same keys.
 """

@@ -1,11 +1,11 @@
 """Discriminator-option pilots of docs/results.md (issue 21): which option keeps the AIRL discriminator informative.
 
     python benchmarks/disc_option_pilots.py [--steps 204800] [--seeds 2] [--only NAME,NAME]
-    python benchmarks/disc_option_pilots.py --base configs/fetch_pick_and_place/reward_warm_cpu.yaml \
+    python benchmarks/disc_option_pilots.py --base configs/fetch-pick-and-place/reward_warm_cpu.yaml \
         --init-from runs/reproduce/warm-start --out runs/pilots/disc-warm [--only ...]
 
 Each variant is a list of `--set` overrides of the base preset (default
-configs/fetch_pick_and_place/reward_cpu.yaml: the appendix-faithful RP V1 from scratch, whose discriminator
+configs/fetch-pick-and-place/reward_cpu.yaml: the appendix-faithful RP V1 from scratch, whose discriminator
 separates policy from demonstrations at 0.999 by mid-run). With `--init-from RUN` every variant starts from that
 run's parameters (the reproduction's shared warm start, `jaxphase reproduce fetch-reward`'s `warm-start`; its
 `pretrain:` block is switched off, as the reproduction does), and the reference row, PPO on the sparse reward
@@ -124,7 +124,7 @@ def table(results: dict, steps: int, seeds: int, base: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", default="configs/fetch_pick_and_place/reward_cpu.yaml")
+    ap.add_argument("--base", default="configs/fetch-pick-and-place/reward_cpu.yaml")
     ap.add_argument("--steps", type=int, default=204_800, help="env steps per seed")
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--only", default="", help="comma-separated variant names")

@@ -5,7 +5,7 @@
 Each variant pretrains `--seeds` seeds on the same demonstrations (reward.demo_episodes of the rule player,
 collected once per variant with the same key) with `jaxphase.pretrain` and prints the held-out action error
 and the clone's per-step success with its mean action over 128 episodes per seed (for DAgger, before each
-round and at the end). Base config: configs/fetch_pick_and_place/reward_warm_cpu.yaml.
+round and at the end). Base config: configs/fetch-pick-and-place/reward_warm_cpu.yaml.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from jaxphase.config import load_config
 from jaxphase.onpolicy.train import make_train
 from jaxphase.pretrain import pretrain_seeds
 
-BASE = "configs/fetch_pick_and_place/reward_warm_cpu.yaml"
+BASE = "configs/fetch-pick-and-place/reward_warm_cpu.yaml"
 NO_DAGGER = ["pretrain.dagger_rounds=0"]
 VARIANTS = {
     "bc raw obs": NO_DAGGER + ["ppo.normalize_observations=false", "pretrain.log_std=-1.0"],

@@ -85,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     pre = sub.add_parser("pretrain", help="warm start on the demonstrations (behaviour cloning + value "
                                           "pretraining) into a run directory for `train --init-from`")
     pre.add_argument("config", help="a preset with a pretrain: block or --set pretrain.bc_steps=..., e.g. "
-                                    "configs/fetch_pick_and_place/pretrain_cpu.yaml")
+                                    "configs/fetch-pick-and-place/pretrain_cpu.yaml")
     pre.add_argument("--out", required=True, help="the run directory to write")
     pre.add_argument("--seeds", type=_positive_int, default=None, help="independent warm starts (one per seed)")
     pre.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -149,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     demos = sub.add_parser("demos", help="collect reward phasing's demonstrations (the rule player) into an .npz")
     demos.add_argument("config", help="a preset with the env and reward.demo_* settings, e.g. "
-                                      "configs/fetch_pick_and_place/reward.yaml")
+                                      "configs/fetch-pick-and-place/reward.yaml")
     demos.add_argument("--out", required=True, help="the .npz to write (then: --set reward.demo_file=<it>)")
     demos.add_argument("--episodes", type=_positive_int, default=None, help="default: reward.demo_episodes")
     demos.add_argument("--seed", type=_seed, default=0)

@@ -166,7 +166,7 @@ def test_ppo_trains_on_fetch_with_finite_losses(tmp_path):
     from jaxphase.config import load_config
     from jaxphase.driver import run_training
 
-    cfg = load_config("configs/fetch_pick_and_place/ppo_smoke.yaml",
+    cfg = load_config("configs/fetch-pick-and-place/ppo_smoke.yaml",
                       ["ppo.total_steps=6400", "run.seeds=1", "run.chunk_iterations=1"])
     result = run_training(cfg, tmp_path, show_progress=False)
     assert result.env_steps == 6400 and result.iterations == 2

@@ -13,7 +13,7 @@ from jaxphase.reward import discriminator as disc_lib
 
 
 def _cfg(name: str, *overrides: str):
-    return load_config(f"configs/fetch_pick_and_place/{name}.yaml", list(overrides))
+    return load_config(f"configs/fetch-pick-and-place/{name}.yaml", list(overrides))
 
 
 def test_her_demos_term_clones_only_demonstration_samples_the_critic_prefers():

@@ -15,7 +15,7 @@ from jaxphase.onpolicy.train import make_train
 
 
 def test_ppo_solves_pyflags_reach_within_budget(tmp_path):
-    cfg = load_config("configs/pyflags_reach/ppo.yaml")
+    cfg = load_config("configs/pyflags-reach/ppo.yaml")
     assert cfg.ppo.total_steps == 800_000  # the stated budget
     trainer = make_train(cfg)
     untrained = jax.tree.map(lambda x: x[0], jax.jit(trainer.init_seeds)(jax.random.split(jax.random.PRNGKey(0), 1)))

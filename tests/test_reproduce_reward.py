@@ -64,17 +64,17 @@ def test_pyflags_reward_presets_hold_table_a2():
 
 def test_demos_command_writes_a_file_that_training_checks(tmp_path, capsys):
     out = tmp_path / "pick.npz"
-    code = main(["demos", "configs/fetch_pick_and_place/reward_cpu.yaml", "--out", str(out), "--episodes", "2"])
+    code = main(["demos", "configs/fetch-pick-and-place/reward_cpu.yaml", "--out", str(out), "--episodes", "2"])
     assert code == 0 and out.is_file()
     assert "2 episodes, 100 transitions of fetch-pick-and-place" in capsys.readouterr().out
     # A file of another env: one line naming the mismatch, exit code 2.
-    code = main(["train", "configs/fetch_slide/reward_cpu.yaml", "--out", str(tmp_path / "run"), "--quiet",
+    code = main(["train", "configs/fetch-slide/reward_cpu.yaml", "--out", str(tmp_path / "run"), "--quiet",
                  "--set", f"reward.demo_file={out}"])
     err = capsys.readouterr().err
     assert code == 2 and "recorded on env 'fetch-pick-and-place', but env.name is 'fetch-slide'" in err
     assert "Traceback" not in err
-    assert main(["demos", "configs/fetch_slide/reward_cpu.yaml", "--out", str(tmp_path / "x.txt")]) == 2
-    assert main(["demos", "configs/fetch_slide/reward_cpu.yaml", "--out", str(tmp_path / "x.npz"),
+    assert main(["demos", "configs/fetch-slide/reward_cpu.yaml", "--out", str(tmp_path / "x.txt")]) == 2
+    assert main(["demos", "configs/fetch-slide/reward_cpu.yaml", "--out", str(tmp_path / "x.npz"),
                  "--set", "reward.variant=linear"]) == 2
     assert "reward.variant='linear' is out of range" in capsys.readouterr().err
 

@@ -70,12 +70,12 @@ def test_init_from_refuses_other_envs_networks_and_non_runs_in_one_line(tmp_path
     with pytest.raises(ConfigError, match="network"):
         run_training(_cfg(network={"hidden": [8, 8]}), tmp_path / "dst", show_progress=False,
                      init_from=tmp_path / "src")
-    code = main(["train", "configs/fetch_slide/reward_cpu.yaml", "--quiet", "--out", str(tmp_path / "x"),
+    code = main(["train", "configs/fetch-slide/reward_cpu.yaml", "--quiet", "--out", str(tmp_path / "x"),
                  "--init-from", str(tmp_path / "src")])
     err = capsys.readouterr().err
     assert code == 2 and "trained on env 'fetch-pick-and-place'" in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
-    code = main(["train", "configs/fetch_slide/reward_cpu.yaml", "--quiet", "--out", str(tmp_path / "y"),
+    code = main(["train", "configs/fetch-slide/reward_cpu.yaml", "--quiet", "--out", str(tmp_path / "y"),
                  "--init-from", str(tmp_path)])
     assert code == 2 and "not a run directory" in capsys.readouterr().err
 
@@ -141,7 +141,7 @@ def test_pretrain_command_writes_a_warm_start_that_train_starts_from(tmp_path, c
     run_training(ppo, tmp_path / "ppo", show_progress=False, init_from=tmp_path / "warm")
     first = json.loads((tmp_path / "ppo" / "init_from.json").read_text())
     assert first["method"] == "reward" and "disc_params" not in first["taken"]
-    assert main(["pretrain", "configs/fetch_pick_and_place/reward_cpu.yaml", "--out", str(tmp_path / "n")]) == 2
+    assert main(["pretrain", "configs/fetch-pick-and-place/reward_cpu.yaml", "--out", str(tmp_path / "n")]) == 2
     assert "pretrain.bc_steps and pretrain.value_steps are both 0" in capsys.readouterr().err
 
 
@@ -152,7 +152,7 @@ def test_a_demonstration_file_of_the_wrong_shape_is_refused_in_one_line(tmp_path
     save(bad, tmp_path / "bad.npz")
     for command in ("train", "pretrain"):
         extra = ["--set", "pretrain.bc_steps=10"] if command == "pretrain" else ["--quiet"]
-        code = main([command, "configs/fetch_pick_and_place/reward_cpu.yaml", "--out", str(tmp_path / command),
+        code = main([command, "configs/fetch-pick-and-place/reward_cpu.yaml", "--out", str(tmp_path / command),
                      "--set", f"reward.demo_file={tmp_path / 'bad.npz'}", *extra])
         err = capsys.readouterr().err
         assert code == 2 and "observations of size (20,), the env's are (31,)" in err, err

@@ -124,7 +124,7 @@ PAPER = {"pick-and-place": {"RP V1": 0.75, "RP V2": 0.035, "demonstrator": 0.36}
 
 
 def preset_path(task: str, stem: str, scale: str) -> Path:
-    return CONFIGS / f"fetch_{task.replace('-', '_')}" / f"{stem}{'' if scale == 'paper' else '_cpu'}.yaml"
+    return CONFIGS / f"fetch-{task}" / f"{stem}{'' if scale == 'paper' else '_cpu'}.yaml"
 
 
 def preset(task: str, method: str, scale: str) -> Path:

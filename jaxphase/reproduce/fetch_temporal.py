@@ -45,7 +45,7 @@ def row_config(task: str, row: str, scale: str, seeds: int, steps: int | None):
     overrides = [f"run.seeds={seeds}"] + (SMOKE if scale == "smoke" else [])
     if steps is not None:
         overrides.append(f"ppo.total_steps={steps}")
-    return load_config(CONFIGS / f"fetch_{task.replace('-', '_')}" / f"{ROWS[row]}.yaml", overrides)
+    return load_config(CONFIGS / f"fetch-{task}" / f"{ROWS[row]}.yaml", overrides)
 
 
 def reproduce_fetch_temporal(task: str = "pick-and-place", scale: str = "cpu", seeds: int = 2,
@@ -76,7 +76,7 @@ def reproduce_fetch_temporal(task: str = "pick-and-place", scale: str = "cpu", s
         mean_action = policy_step_success(run, episodes, sample=False)
         final_beta = [float(c["beta"][-1]) for c in curves]
         spread = _se(sampled)
-        rows[row] = {"preset": f"configs/fetch_{task.replace('-', '_')}/{stem}.yaml", "assumes": assumes(cfg),
+        rows[row] = {"preset": f"configs/fetch-{task}/{stem}.yaml", "assumes": assumes(cfg),
                      "policy_step_success": float(np.mean(sampled)), "policy_step_success_se": spread,
                      "policy_step_success_per_seed": sampled, "policy_step_success_mean_action": mean_action,
                      "seeds_at_beta_1": int(sum(b >= 1.0 for b in final_beta)), "final_beta_per_seed": final_beta,

@@ -44,13 +44,13 @@ RUNS: dict[str, tuple[str, list[str]]] = {
     "rnd-pyflags": ("pyflags/rnd_cpu.yaml", ON_POLICY + PYFLAGS),
     "her-demos-pyflags": ("pyflags/her_demos_cpu.yaml", OFF_POLICY + HER + ["env.horizon=24", "offpolicy.total_steps=96"]),
     "sail-pyflags": ("pyflags/sail_cpu.yaml", OFF_POLICY + SAIL + ["env.horizon=24", "offpolicy.total_steps=96"]),
-    "ppo-pyflags-reach": ("pyflags_reach/ppo.yaml", ON_POLICY + ["env.horizon=24"]),
-    "ppo-fetch-pick-and-place": ("fetch_pick_and_place/ppo_cpu.yaml", ON_POLICY),
-    "reward-fetch-pick-and-place": ("fetch_pick_and_place/reward_cpu.yaml", ON_POLICY + REWARD),
-    "rnd-fetch-pick-and-place": ("fetch_pick_and_place/rnd_cpu.yaml", ON_POLICY),
-    "her-demos-fetch-pick-and-place": ("fetch_pick_and_place/her_demos_cpu.yaml", OFF_POLICY + HER + ["offpolicy.total_steps=200"]),
-    "sail-fetch-pick-and-place": ("fetch_pick_and_place/sail_cpu.yaml", OFF_POLICY + SAIL + ["offpolicy.total_steps=200"]),
-    "reward-fetch-slide": ("fetch_slide/reward_v2_cpu.yaml", ON_POLICY + REWARD),
+    "ppo-pyflags-reach": ("pyflags-reach/ppo.yaml", ON_POLICY + ["env.horizon=24"]),
+    "ppo-fetch-pick-and-place": ("fetch-pick-and-place/ppo_cpu.yaml", ON_POLICY),
+    "reward-fetch-pick-and-place": ("fetch-pick-and-place/reward_cpu.yaml", ON_POLICY + REWARD),
+    "rnd-fetch-pick-and-place": ("fetch-pick-and-place/rnd_cpu.yaml", ON_POLICY),
+    "her-demos-fetch-pick-and-place": ("fetch-pick-and-place/her_demos_cpu.yaml", OFF_POLICY + HER + ["offpolicy.total_steps=200"]),
+    "sail-fetch-pick-and-place": ("fetch-pick-and-place/sail_cpu.yaml", OFF_POLICY + SAIL + ["offpolicy.total_steps=200"]),
+    "reward-fetch-slide": ("fetch-slide/reward_v2_cpu.yaml", ON_POLICY + REWARD),
 }
 
 
