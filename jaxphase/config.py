@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+import sys
 import typing
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -27,7 +28,7 @@ ACTIVATIONS = ("tanh", "relu")
 HER_RELABELS = ("future", "none")  # her.relabel: HER's "future" strategy, or no relabelling (PyFlags: no goal)
 MIXINGS = ("step", "block", "prefix")  # temporal phasing V1, V2, V3
 SCHEDULES = ("dynamic", "fixed")
-# The authors' released code as named options (../shared/spec/authors-code.md), each with the appendix's value first
+# The authors' released code as named options (docs/temporal_phasing.md, the authors' code), each with the appendix's value first
 BETA_UPDATES = ("add", "double")  # beta <- beta + alpha, or the authors' beta <- 2 beta + alpha
 PASS_BARS = ("threshold", "running_mean")  # window score >= threshold, or >= max(threshold, mean of earlier windows)
 DEMO_NOISE_MODES = ("per_dim", "per_step")  # eps noise drawn per action dimension, or once for the whole action
@@ -58,6 +59,7 @@ DENSE_UNTIL = ("schedule", "target_reward")
 IRL_REWARDS = ("softplus", "logit", "shaping")  # reward.irl_reward: jaxphase.reward.discriminator.dense_reward
 DEMONSTRATOR_ENVS = ("pyflags", "fetch-pick-and-place", "fetch-slide")  # the envs with a rule demonstrator
 ENV_SOURCES = ("entry_point", "gymnax", "brax")  # env: keys that bring your own env instead of a name
+DAGGER_KEEPS = ("last", "best")  # pretrain.dagger_keep: the last DAgger round's parameters, or the best clone's
 
 
 class _Lazy:
@@ -76,15 +78,27 @@ class ConfigError(ValueError):
     """A configuration problem, with the offending key in the message."""
 
 
-Rule = tuple[Callable[[Any], bool], str]
+class Rule(typing.NamedTuple):
+    """A key's check, what it allows in words (the error message and docs/config.md say it), and, for a choice
+    set, a function returning the choices (so that the check and the docs read the same tuple)."""
+
+    check: Callable[[Any], bool]
+    allowed: Any  # str, or _Lazy when the choices are known only later
+    choices: Callable[[], tuple[str, ...]] | None = None
+
+
+def _one_of(choices: Sequence[str] | Callable[[], Sequence[str]]) -> Rule:
+    """The rule of a choice set: a tuple, or a function giving one (the registered methods)."""
+    get = (lambda: tuple(choices())) if callable(choices) else (lambda: tuple(choices))
+    return Rule(lambda v: v in get(), _Lazy(lambda: f"one of {', '.join(get())}"), get)
 
 
 def _positive(x: Any) -> bool:
     return x > 0
 
 
-def _rules(**rules: Rule) -> dict[str, Rule]:
-    return rules
+def _rules(**rules: Rule | tuple[Callable[[Any], bool], str]) -> dict[str, Rule]:
+    return {k: r if isinstance(r, Rule) else Rule(*r) for k, r in rules.items()}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -119,15 +133,33 @@ class EnvConfig:
     def kwargs_dict(self) -> dict[str, Any]:
         return {k: _thaw(v) for k, v in self.kwargs}
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        name="the env: one of ours, or a label for your own (default \"<source>:<value>\")",
+        entry_point="your own env: \"package.module:function\" (or \"file.py:function\") returning a Brax-API env with "
+                    "the envs.contract attributes; the section's other keys are its keyword arguments",
+        gymnax="your own env: a gymnax id",
+        brax="your own env: a Brax env name (brax.envs.get_environment)",
+        kwargs="your own env's keyword arguments (the section's keys that are not EnvConfig's join them)",
+        horizon="steps per episode (the Fetch envs take 50 when it is left at PyFlags' default)",
+        reload_steps="PyFlags: steps a gun reloads after a shot",
+        respawn_min="PyFlags: the shortest delay (steps) before a destroyed tank respawns",
+        respawn_max="PyFlags: the longest respawn delay (steps)",
+        opponent_noise="PyFlags: the red rule player's action noise (0: the clean rule)",
+        map_file="PyFlags: a map JSON file, or \"default\"",
+        backend="Fetch: auto (MuJoCo C on CPU, MJX on an accelerator), mujoco or mjx",
+        reward_form="Fetch: gymnasium (-1/0 per step) or paper (0/1)",
+        action_space="PyFlags: appendix ([-1,1] x [0,1] x fire >= 0.5) or unit (Brax's [-1,1]^3)",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
-        action_space=(lambda v: v in PYFLAGS_ACTION_SPACES, f"one of {', '.join(PYFLAGS_ACTION_SPACES)}"),
+        action_space=_one_of(PYFLAGS_ACTION_SPACES),
         horizon=(_positive, "an integer >= 1"),
         reload_steps=(lambda v: v >= 0, "an integer >= 0"),
         respawn_min=(_positive, "an integer >= 1"),
         respawn_max=(_positive, "an integer >= respawn_min"),
         opponent_noise=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
-        backend=(lambda v: v in FETCH_BACKENDS, f"one of {', '.join(FETCH_BACKENDS)}"),
-        reward_form=(lambda v: v in FETCH_REWARD_FORMS, f"one of {', '.join(FETCH_REWARD_FORMS)}"),
+        backend=_one_of(FETCH_BACKENDS),
+        reward_form=_one_of(FETCH_REWARD_FORMS),
     )
 
 
@@ -140,9 +172,16 @@ class NetworkConfig:
     shared: bool = True
     init_log_std: float = -0.5
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        hidden="the MLP's hidden widths",
+        activation="the hidden layers' activation",
+        shared="actor and critic on one trunk (the appendix's setting)",
+        init_log_std="the policy's initial log-std (continuous actions)",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
-        activation=(lambda v: v in ACTIVATIONS, f"one of {', '.join(ACTIVATIONS)}"),
+        activation=_one_of(ACTIVATIONS),
         init_log_std=(lambda v: -5.0 <= v <= 2.0, "a number in [-5, 2]"),
     )
 
@@ -166,6 +205,23 @@ class PPOConfig:
     normalize_advantage: bool = True
     normalize_observations: bool = True
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        total_steps="env steps per seed of the whole run",
+        num_envs="envs stepped in parallel per seed",
+        unroll_length="steps each env plays per iteration (the batch is num_envs x unroll_length)",
+        num_minibatches="minibatches per epoch",
+        update_epochs="passes over the batch per iteration",
+        gamma="discount",
+        gae_lambda="GAE's lambda",
+        learning_rate="Adam's learning rate",
+        clip_eps="PPO's clipping range",
+        ent_coef="weight of the entropy bonus",
+        vf_coef="weight of the value loss",
+        max_grad_norm="the gradient's global norm is clipped to this",
+        normalize_advantage="advantages standardised per minibatch",
+        normalize_observations="observations normalised by their running mean and std",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         total_steps=(_positive, "an integer >= 1"),
         num_envs=(_positive, "an integer >= 1"),
@@ -188,13 +244,13 @@ class PPOConfig:
 
 @dataclasses.dataclass(frozen=True)
 class TemporalConfig:
-    """Temporal phasing (`method: temporal`); see docs/temporal_phasing.md and ../shared/spec/phasing.md.
+    """Temporal phasing (`method: temporal`); see docs/temporal_phasing.md and the paper's appendix.
 
     mixing: who acts per step ("step", V1: RL with probability beta), per block of `block_steps` steps
     ("block", V2) or for an episode prefix of beta x horizon steps ("prefix", V3).
     schedule: "dynamic" (after every `window` finished episodes, beta += alpha if their mean game score is
     >= threshold) or "fixed" (beta += alpha every `fixed_interval` episodes).
-    The authors' code (../shared/spec/authors-code.md), one switch each: beta_update "double" (beta <- 2 beta +
+    The authors' code (docs/temporal_phasing.md, the authors' code), one switch each: beta_update "double" (beta <- 2 beta +
     alpha), free_first_window (the first window passes), pass_bar "running_mean" (score >= max(threshold, mean
     of all earlier windows)), demo_noise_mode "per_step" (one noise draw for the whole action), demo_q
     "constant" (q = (1 - eps)^3 or (eps / 2)^3), z_form "authors" (the mask inside Z's clip, L_RL over the
@@ -254,12 +310,59 @@ class TemporalConfig:
     imitation_decay_floor: float = 0.0
     pg_coef: float = 1.0
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        mixing="who acts: step (V1: the RL policy with probability beta), block (V2: per block of block_steps) or "
+               "prefix (V3: the RL policy for beta x horizon steps of an episode, the demonstrator after)",
+        block_steps="steps per block (mixing block)",
+        demo_noise="eps, the demonstrator's action noise",
+        demo_jitter="std of the Gaussian around the demonstrator's kept continuous values",
+        importance_sampling="train on the demonstrator's steps with the IS term (false: its gradient is off)",
+        schedule="dynamic (after every window finished episodes, beta += alpha if their mean score >= threshold) "
+                 "or fixed (beta += alpha every fixed_interval episodes)",
+        beta_init="beta at the start (the RL policy's share)",
+        alpha="beta's step",
+        window="finished episodes per window (dynamic schedule)",
+        threshold="the window's mean headline score that passes (dynamic schedule)",
+        fixed_interval="episodes between beta's steps (fixed schedule)",
+        w_r_init="the IS regulariser's weight w_r at the start",
+        w_r_min="w_r's lower bound",
+        w_r_max="w_r's upper bound",
+        log_z="w_r log Z is maximised (loss - w_r log Z: guided policy search's objective) or minimised (the "
+              "spec's literal + w_r log Z, an ablation)",
+        beta_update="add (beta <- beta + alpha) or double (the authors' code: beta <- 2 beta + alpha)",
+        free_first_window="the first window passes (the authors' code)",
+        pass_bar="threshold (window score >= threshold) or running_mean (>= max(threshold, mean of the earlier "
+                 "windows), the authors' code)",
+        demo_noise_mode="per_dim (a noise draw per action dimension) or per_step (one for the whole action, the "
+                        "authors' code)",
+        demo_q="the stored behaviour probability: density (the noisy player's) or constant (the authors' (1 - eps)^3 "
+               "or (eps / 2)^3; needs demo_noise_mode per_step and demo_jitter 0)",
+        z_form="appendix (Z over demonstrator steps) or authors (the mask inside Z's clip, L_RL over the minibatch)",
+        reward_scale="the env's reward times this (the authors' code: 100, +-100 per capture)",
+        w_r_adapt="w_r adapts within [w_r_min, w_r_max] (false: it stays at w_r_init, the authors' code)",
+        demo_loss="the objective on demonstrator steps: is (the IS term alone), or the IS term plus an imitation "
+                  "term of weight imitation_coef: sil (where A > 0), awr, dapg (weight 1 - beta), bc, filtered_bc "
+                  "(needs imitation_steps all)",
+        imitation_coef="weight of the imitation term",
+        awr_temperature="awr: the weight is min(exp(A / awr_temperature), awr_max_weight)",
+        awr_max_weight="awr: the weight's cap",
+        bc_target="what the imitation term imitates: taken (the noisy demonstrator's action), rule (the clean rule "
+                  "action) or rule_intent (that action with fire = 1 also while the gun reloads)",
+        imitation_log_std="learned (the imitation term trains the log-std too) or fixed (it does not)",
+        imitation_steps="demo (the demonstrator's steps) or all (the RL policy's too, labelled with the rule action: "
+                        "DAgger; needs bc_target rule or rule_intent)",
+        imitation_decay="none (imitation_coef held) or after_beta_1 (annealed linearly once beta is 1)",
+        imitation_decay_iterations="iterations of the anneal after beta 1",
+        imitation_decay_floor="where the anneal ends",
+        pg_coef="scale of the policy-gradient terms L_RL + L_IS",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
-        mixing=(lambda v: v in MIXINGS, f"one of {', '.join(MIXINGS)}"),
+        mixing=_one_of(MIXINGS),
         block_steps=(_positive, "an integer >= 1"),
         demo_noise=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1] (the behaviour probability needs noise)"),
         demo_jitter=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1] (0: kept rule values exact)"),
-        schedule=(lambda v: v in SCHEDULES, f"one of {', '.join(SCHEDULES)}"),
+        schedule=_one_of(SCHEDULES),
         beta_init=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
         alpha=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1]"),
         window=(_positive, "an integer >= 1 (episodes)"),
@@ -267,21 +370,21 @@ class TemporalConfig:
         w_r_init=(_positive, "a number > 0"),
         w_r_min=(_positive, "a number > 0"),
         w_r_max=(_positive, "a number > 0"),
-        log_z=(lambda v: v in LOG_Z_SIGNS, f"one of {', '.join(LOG_Z_SIGNS)}"),
-        beta_update=(lambda v: v in BETA_UPDATES, f"one of {', '.join(BETA_UPDATES)}"),
-        pass_bar=(lambda v: v in PASS_BARS, f"one of {', '.join(PASS_BARS)}"),
-        demo_noise_mode=(lambda v: v in DEMO_NOISE_MODES, f"one of {', '.join(DEMO_NOISE_MODES)}"),
-        demo_q=(lambda v: v in DEMO_QS, f"one of {', '.join(DEMO_QS)}"),
-        z_form=(lambda v: v in Z_FORMS, f"one of {', '.join(Z_FORMS)}"),
+        log_z=_one_of(LOG_Z_SIGNS),
+        beta_update=_one_of(BETA_UPDATES),
+        pass_bar=_one_of(PASS_BARS),
+        demo_noise_mode=_one_of(DEMO_NOISE_MODES),
+        demo_q=_one_of(DEMO_QS),
+        z_form=_one_of(Z_FORMS),
         reward_scale=(_positive, "a number > 0"),
-        demo_loss=(lambda v: v in DEMO_LOSSES, f"one of {', '.join(DEMO_LOSSES)}"),
+        demo_loss=_one_of(DEMO_LOSSES),
         imitation_coef=(lambda v: v >= 0.0, "a number >= 0"),
         awr_temperature=(_positive, "a number > 0"),
         awr_max_weight=(_positive, "a number > 0"),
-        bc_target=(lambda v: v in BC_TARGETS, f"one of {', '.join(BC_TARGETS)}"),
-        imitation_log_std=(lambda v: v in IMITATION_LOG_STDS, f"one of {', '.join(IMITATION_LOG_STDS)}"),
-        imitation_steps=(lambda v: v in IMITATION_STEPS, f"one of {', '.join(IMITATION_STEPS)}"),
-        imitation_decay=(lambda v: v in IMITATION_DECAYS, f"one of {', '.join(IMITATION_DECAYS)}"),
+        bc_target=_one_of(BC_TARGETS),
+        imitation_log_std=_one_of(IMITATION_LOG_STDS),
+        imitation_steps=_one_of(IMITATION_STEPS),
+        imitation_decay=_one_of(IMITATION_DECAYS),
         imitation_decay_iterations=(_positive, "an integer >= 1 (iterations)"),
         imitation_decay_floor=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1] (a share of imitation_coef)"),
         pg_coef=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1] (0: no policy gradient, DAgger alone)"),
@@ -290,7 +393,7 @@ class TemporalConfig:
 
 @dataclasses.dataclass(frozen=True)
 class RewardConfig:
-    """Reward phasing (`method: reward`); see docs/reward_phasing.md and ../shared/spec/phasing.md.
+    """Reward phasing (`method: reward`); see docs/reward_phasing.md and the paper's appendix.
 
     The dense reward r_IRL of a discriminator (AIRL, state-only, or GAIL) trained against `demo_episodes`
     episodes of the rule demonstrator is blended into the target reward with weight w = 1 - beta
@@ -334,10 +437,44 @@ class RewardConfig:
     # the rollout's mean env reward per step that stops the dense reward (env.reward_form paper: per-step success)
     dense_until_level: float = 0.1
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        variant="constant (V1: r_IRL blended with weight w = 1 - beta) or random (V2: r_IRL at full weight with "
+                "probability w)",
+        discriminator="airl (state-only) or gail",
+        irl_reward="the dense reward from the discriminator: softplus (-log(1 - D), the spec's), logit "
+                   "(log D - log(1 - D)) or shaping (AIRL's f(s, s') alone, without the -log pi term)",
+        disc_hidden="the discriminator's hidden widths",
+        disc_learning_rate="the discriminator's Adam learning rate",
+        disc_epochs="discriminator passes per PPO update",
+        disc_minibatches="discriminator minibatches per pass",
+        demo_episodes="episodes of the rule demonstrator the discriminator trains against",
+        demo_file="demonstrations saved by `jaxphase demos` (\"\": collected when training starts)",
+        demo_noise="the demonstrator's action noise",
+        demo_jitter="std of the Gaussian around the demonstrator's kept continuous values",
+        alpha="beta's step every update_every PPO updates",
+        update_every="PPO updates (iterations) between beta's steps",
+        late_phase="from late_beta on, alpha, the learning rate and the entropy coefficient take their late_* values",
+        late_beta="beta where the late phase starts",
+        late_alpha="alpha in the late phase",
+        late_learning_rate="PPO's learning rate in the late phase",
+        late_ent_coef="PPO's entropy coefficient in the late phase",
+        w_init="the dense reward's weight at the start (1: the appendix's beta = 0; the authors' Fetch runs start "
+               "at 0.15 for pick-and-place, 0.25 for slide)",
+        disc_grad_penalty="coefficient of E_demo ||d logit / d (s, s')||^2 (R1 on the demonstrations)",
+        disc_label_smoothing="eps: the logistic loss's targets are 1 - eps (demo) and eps (policy)",
+        disc_replay="past rollouts kept; each step's policy side is drawn from them and the current one",
+        disc_update="when the discriminator trains on a rollout: after_ppo (after the PPO update) or before_reward "
+                    "(before its reward labels that rollout, the authors' code)",
+        dense_until="schedule (the dense reward is phased out by the schedule, the appendix) or target_reward (also "
+                    "stopped for good once a rollout's mean env reward per step reaches dense_until_level)",
+        dense_until_level="the rollout's mean env reward per step that stops the dense reward (env.reward_form "
+                          "paper: per-step success)",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
-        variant=(lambda v: v in REWARD_VARIANTS, f"one of {', '.join(REWARD_VARIANTS)}"),
-        discriminator=(lambda v: v in DISCRIMINATORS, f"one of {', '.join(DISCRIMINATORS)}"),
-        irl_reward=(lambda v: v in IRL_REWARDS, f"one of {', '.join(IRL_REWARDS)}"),
+        variant=_one_of(REWARD_VARIANTS),
+        discriminator=_one_of(DISCRIMINATORS),
+        irl_reward=_one_of(IRL_REWARDS),
         disc_hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
         disc_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
         disc_epochs=(_positive, "an integer >= 1"),
@@ -355,8 +492,8 @@ class RewardConfig:
         disc_grad_penalty=(lambda v: v >= 0.0, "a number >= 0 (0: off)"),
         disc_label_smoothing=(lambda v: 0.0 <= v < 0.5, "a number in [0, 0.5) (0: off)"),
         disc_replay=(lambda v: 0 <= v <= 1024, "an integer in [0, 1024] (past rollouts; 0: off)"),
-        disc_update=(lambda v: v in DISC_UPDATES, f"one of {', '.join(DISC_UPDATES)}"),
-        dense_until=(lambda v: v in DENSE_UNTIL, f"one of {', '.join(DENSE_UNTIL)}"),
+        disc_update=_one_of(DISC_UPDATES),
+        dense_until=_one_of(DENSE_UNTIL),
         dense_until_level=(math.isfinite, "a finite number (the mean env reward per step that stops the dense reward)"),
     )
 
@@ -385,9 +522,21 @@ class RNDConfig:
     gamma_int: float = 0.99
     obs_clip: float = 5.0
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        hidden="hidden widths of the predictor and the fixed random target (appendix A.2: 2 x 32)",
+        activation="their hidden activation",
+        features="their output features",
+        learning_rate="the predictor's Adam learning rate",
+        update_proportion="the share of each minibatch the predictor trains on",
+        ext_coef="weight of the extrinsic advantage",
+        int_coef="weight of the intrinsic advantage",
+        gamma_int="discount of the intrinsic return",
+        obs_clip="the normalised next observations are clipped to [-obs_clip, obs_clip]",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
-        activation=(lambda v: v in ACTIVATIONS, f"one of {', '.join(ACTIVATIONS)}"),
+        activation=_one_of(ACTIVATIONS),
         features=(_positive, "an integer >= 1"),
         learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
         update_proportion=(lambda v: 0.0 < v <= 1.0, "a number in (0, 1] (the share of each minibatch kept)"),
@@ -428,6 +577,20 @@ class PretrainConfig:
     # episodes it played (the P&P reproduction of 2026-12-17: the last round is not always the best, seed 1 0.36 -> 0.11).
     dagger_keep: str = "last"
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        bc_steps="behaviour-cloning Adam steps",
+        value_steps="steps regressing the critic on the demonstrations' discounted returns",
+        batch_size="demonstration transitions per step",
+        learning_rate="Adam's learning rate",
+        log_std="the log-std held during behaviour cloning, and set after it",
+        holdout="the share of demonstration episodes kept out of training (the action error is reported on them)",
+        dagger_rounds="DAgger rounds after behaviour cloning",
+        dagger_episodes="episodes the cloned policy plays per round (its states labelled with the rule action)",
+        dagger_steps="more Adam steps per round",
+        dagger_keep="which parameters RL starts from: last (the last round's) or best (the clone that played best "
+                    "among the measured ones, by per-step success)",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         bc_steps=(lambda v: v >= 0, "an integer >= 0 (0: no behaviour cloning)"),
         value_steps=(lambda v: v >= 0, "an integer >= 0 (0: no value pretraining)"),
@@ -438,7 +601,7 @@ class PretrainConfig:
         dagger_rounds=(lambda v: 0 <= v <= 100, "an integer in [0, 100] (0: off)"),
         dagger_episodes=(_positive, "an integer >= 1"),
         dagger_steps=(_positive, "an integer >= 1"),
-        dagger_keep=(lambda v: v in ("last", "best"), "one of last, best"),
+        dagger_keep=_one_of(DAGGER_KEEPS),
     )
 
     @property
@@ -479,6 +642,28 @@ class OffPolicyConfig:
     target_noise: float = 0.2
     target_noise_clip: float = 0.5
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        total_steps="env steps per seed of the whole run",
+        num_envs="whole episodes played per iteration",
+        updates="gradient steps per iteration",
+        batch_size="transitions per minibatch",
+        buffer_size="the replay's capacity (transitions)",
+        gamma="discount",
+        polyak="target <- polyak target + (1 - polyak) online",
+        actor_learning_rate="the actor's Adam learning rate",
+        critic_learning_rate="the critic's Adam learning rate",
+        hidden="the actor's and the critic's hidden widths",
+        activation="their hidden activation",
+        action_l2="HER's penalty on the actor's squared action",
+        noise_eps="std of the Gaussian noise on the deterministic actor's action",
+        random_eps="probability of a uniform random action instead",
+        clip_return="the critic's target is clipped to the return's range [r_min, r_max] / (1 - gamma)",
+        normalize_observations="observations normalised by their running mean and std",
+        policy_delay="TD3: critic updates per actor update",
+        target_noise="TD3: std of the target policy's smoothing noise",
+        target_noise_clip="TD3: that noise is clipped to [-target_noise_clip, target_noise_clip]",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         total_steps=(_positive, "an integer >= 1"),
         num_envs=(_positive, "an integer >= 1 (episodes per iteration)"),
@@ -490,7 +675,7 @@ class OffPolicyConfig:
         actor_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
         critic_learning_rate=(lambda v: 0.0 < v < 1.0, "a number in (0, 1)"),
         hidden=(lambda v: len(v) >= 1 and all(w >= 1 for w in v), "a non-empty list of integers >= 1"),
-        activation=(lambda v: v in ACTIVATIONS, f"one of {', '.join(ACTIVATIONS)}"),
+        activation=_one_of(ACTIVATIONS),
         action_l2=(lambda v: v >= 0.0, "a number >= 0"),
         noise_eps=(lambda v: v >= 0.0, "a number >= 0"),
         random_eps=(lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]"),
@@ -521,8 +706,20 @@ class HERConfig:
     bc_coef: float = 0.0078
     q_filter: bool = True
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        relabel="future (a sampled transition gets, with probability 1 - 1/(1 + k), a goal achieved later in its "
+                "episode) or none (envs without goals: PyFlags)",
+        k="relabelled goals per original one",
+        demo_episodes="episodes of the rule demonstrator in the separate demonstration buffer",
+        demo_batch_size="demonstration transitions added to every batch",
+        demo_noise="the demonstrator's action noise",
+        rl_coef="weight of -Q(s, pi(s)) in the actor's loss",
+        bc_coef="weight of the sum of ||pi(s) - a_demo||^2 over the batch's demonstration samples",
+        q_filter="the BC term only where Q(s, a_demo) > Q(s, pi(s)) (Nair's Q-filter)",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
-        relabel=(lambda v: v in HER_RELABELS, f"one of {', '.join(HER_RELABELS)}"),
+        relabel=_one_of(HER_RELABELS),
         k=(lambda v: v >= 0, "an integer >= 0 (relabelled : original goals; 0: none relabelled)"),
         demo_episodes=(_positive, "an integer >= 1"),
         demo_batch_size=(lambda v: v >= 0, "an integer >= 0 (0: no demonstrations in the batch)"),
@@ -553,6 +750,17 @@ class SAILConfig:
     disc_hidden: tuple[int, ...] = (128, 128)
     disc_learning_rate: float = 3e-4
     disc_steps: int = 5
+
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        demo_episodes="episodes of the rule demonstrator the teacher buffer starts with",
+        demo_buffer_size="the teacher buffer's capacity (transitions, whole episodes)",
+        teacher_batch_size="teacher samples in every TD3 batch",
+        demo_noise="the demonstrator's action noise",
+        disc_coef="TD3's reward is the env's plus disc_coef x the discriminator's logit",
+        disc_hidden="the discriminator's hidden widths",
+        disc_learning_rate="the discriminator's Adam learning rate",
+        disc_steps="discriminator steps per iteration",
+    )
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         demo_episodes=(_positive, "an integer >= 1"),
@@ -588,10 +796,24 @@ class RunConfig:
     # like `devices`: a run resumes under either.
     seed_batching: str = "vmap"
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        seed="the run's seed (every seed's key is split from it)",
+        seeds="seeds trained side by side",
+        chunk_iterations="iterations per compiled chunk (logs and progress between chunks)",
+        checkpoint_every="chunks between checkpoints",
+        keep_checkpoints="the newest checkpoints kept",
+        eval_episodes="the demonstrator's score on the training protocol is measured over 16 x eval_episodes "
+                      "episodes",
+        devices="JAX devices the run is split over (reduced to a count that fits); not part of the run's "
+                "identity: a checkpoint resumes on any count",
+        seed_batching="vmap (a device's seeds in one batched program: the fastest) or map (one after the other: "
+                      "the same bits on any device count); not part of the run's identity",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
         seed=(lambda v: 0 <= v < 2**31, "an integer in [0, 2**31)"),
         devices=(lambda v: v >= 0, "an integer >= 0 (0: all local devices)"),
-        seed_batching=(lambda v: v in SEED_BATCHINGS, f"one of {', '.join(SEED_BATCHINGS)}"),
+        seed_batching=_one_of(SEED_BATCHINGS),
         seeds=(_positive, "an integer >= 1"),
         chunk_iterations=(_positive, "an integer >= 1"),
         checkpoint_every=(_positive, "an integer >= 1 (chunks)"),
@@ -619,8 +841,14 @@ class TrainConfig:
     sail: SAILConfig = SAILConfig()
     run: RunConfig = RunConfig()
 
+    HELP: typing.ClassVar[dict[str, str]] = dict(
+        method="a registered method (jaxphase.method_record)",
+        plugins="modules imported before the config is checked, which register methods of your own "
+                "(docs/extending.md)",
+    )
+
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
-        method=(lambda v: v in method_record.names(), _Lazy(lambda: f"one of {', '.join(method_record.names())}")))
+        method=_one_of(method_record.names))
 
     @property
     def steps_per_iteration(self) -> int:
@@ -741,9 +969,13 @@ def _thaw(value: Any) -> Any:
     return value
 
 
+# Rules that _check_cross applies because they depend on another key (docs/config.md lists them with RULES)
+CROSS_RULES: dict[str, Rule] = {"env.name": _one_of(ENV_NAMES)}  # without env.entry_point, gymnax or brax
+
+
 def _check_cross(cfg: TrainConfig) -> TrainConfig:
-    if not cfg.env.source and cfg.env.name not in ENV_NAMES:
-        raise ConfigError(f"env.name={cfg.env.name!r} is out of range: allowed one of {', '.join(ENV_NAMES)} (or "
+    if not cfg.env.source and not CROSS_RULES["env.name"].check(cfg.env.name):
+        raise ConfigError(f"env.name={cfg.env.name!r} is out of range: allowed {CROSS_RULES['env.name'].allowed} (or "
                           f"bring your own env with env.entry_point, env.gymnax or env.brax)")
     if cfg.env.respawn_max < cfg.env.respawn_min:
         raise ConfigError(f"env.respawn_max={cfg.env.respawn_max} is out of range: allowed an integer >= "
@@ -874,12 +1106,47 @@ def import_plugins(modules: Any) -> None:
             raise ConfigError(f"plugins: module {name!r} does not import ({err})") from None
 
 
-def load_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
-    """Read a YAML preset (with its `base:` chain, `load_preset`) and apply `key=value` overrides."""
+# The presets: the repository's configs/, which the wheel installs as the `configs` package beside jaxphase
+PRESETS_DIR = Path(__file__).resolve().parents[1] / "configs"
+# preset folders renamed in 0.1 (one env spelling); the old names load, with one line on stderr, until 0.2
+RENAMED_PRESET_DIRS = {"fetch_pick_and_place": "fetch-pick-and-place", "fetch_slide": "fetch-slide",
+                       "pyflags_reach": "pyflags-reach"}
+
+
+def resolve_config_path(path: str | Path) -> Path:
+    """The file a config path names: the path as given if it exists; else, for `configs/<env>/<preset>.yaml`
+    or a bare `<env>/<preset>.yaml`, the preset shipped with jaxphase; else, for a preset folder's old spelling
+    (configs/fetch_slide/), the same under its new name, with one deprecation line on stderr."""
     path = Path(path)
-    if not path.is_file():
+    found = _existing_config(path)
+    old = path.parent.name
+    if found is None and old in RENAMED_PRESET_DIRS:
+        new = RENAMED_PRESET_DIRS[old]
+        found = _existing_config(path.parent.with_name(new) / path.name)
+        if found is not None:
+            print(f"configs/{old}/ is now configs/{new}/; the old path works until 0.2", file=sys.stderr)
+    if found is None:
         raise ConfigError(f"config file {str(path)!r} not found (presets live in configs/, e.g. configs/pyflags/ppo.yaml)")
-    raw, chain = load_preset(path)
+    return found
+
+
+def _existing_config(path: Path) -> Path | None:
+    """`path` if it is a file, else the shipped preset it names (configs/<env>/<preset>.yaml or <env>/<preset>.yaml)."""
+    if path.is_file():
+        return path
+    if path.is_absolute():
+        return None
+    parts = path.parts
+    inside = parts[1:] if parts[:1] == ("configs",) else parts if len(parts) == 2 else ()
+    preset = PRESETS_DIR.joinpath(*inside) if inside else None
+    return preset if preset is not None and preset.is_file() else None
+
+
+def load_config(path: str | Path, overrides: Sequence[str] = ()) -> TrainConfig:
+    """Read a YAML preset (with its `base:` chain, `load_preset`) and apply `key=value` overrides. `path` is
+    resolved by `resolve_config_path` (a file, or a preset shipped with jaxphase such as pyflags/ppo.yaml)."""
+    path = Path(path)
+    raw, chain = load_preset(resolve_config_path(path))
     try:
         return config_from_dict(raw, overrides)
     except ConfigError as err:
