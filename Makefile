@@ -24,13 +24,13 @@ run: $(STAMP)
 	$(BIN)/jaxphase eval $(RUN)/temporal --episodes 16 --sample --video $(RUN)/phased-policy.mp4
 
 play: $(STAMP)
-	$(BIN)/jaxphase play --steps 2000 --seed 0 --video runs/play.mp4
+	$(BIN)/jaxphase play --horizon 2000 --seed 0 --video runs/play.mp4
 
 # -n 2: both cores (pytest-xdist). The persistent compilation cache lets the many tests (and their child
 # processes) that compile the same small programs compile them once: 434 s -> 294 s on six test files.
 test: $(STAMP)
 	JAX_COMPILATION_CACHE_DIR=$${JAX_COMPILATION_CACHE_DIR:-$(CURDIR)/.pytest_cache/jax-compilation} \
-	$(BIN)/python -m pytest -q -n 2 --durations=30 --nbmake tests notebooks
+	$(BIN)/python -m pytest -q -n 2 --dist loadscope --durations=30 --nbmake tests notebooks
 
 bench: $(STAMP)
 	$(BIN)/jaxphase bench env pyflags

@@ -56,7 +56,7 @@ GYM_EPISODES = {"pick-and-place": 200, "slide": 600}
 CHUNK = {"pick-and-place": PROBES, "slide": 52}
 MJX_DEVICES = 2     # JAX devices of the MJX child process (one per core on the 2-core CI machine)
 # FetchConfig.mjx_precision of the MJX envs: float64 physics, the CPU default, whose parity the tests assert
-# (also on an accelerator, where "auto" would be float32); benchmarks/finger_stops.py sets each precision
+# (also on an accelerator, where "auto" would be float32); benchmarks/pilots/finger_stops.py sets each precision
 MJX_PRECISION = "float64"
 
 
@@ -252,7 +252,9 @@ def _batch_in_split_child(task: str, seed: int) -> dict:
             f"fs.save_batch({task!r}, 'mjx', {seed}, sys.argv[1])")
     env = {**os.environ, "JAXPHASE_CPU_DEVICES": str(MJX_DEVICES)}
     env.pop("JAXPHASE_XLA_FLAGS", None)  # the child needs the package's fusion flag
-    flags = [f for f in env.pop("XLA_FLAGS", "").split() if not f.startswith("--xla_force_host_platform_device_count")]
+    # no device count of the parent's, and full optimisation: this child runs hundreds of MJX episodes
+    drop = ("--xla_force_host_platform_device_count", "--xla_backend_optimization_level", "--xla_llvm_disable_expensive_passes")
+    flags = [f for f in env.pop("XLA_FLAGS", "").split() if not f.startswith(drop)]
     if flags:
         env["XLA_FLAGS"] = " ".join(flags)
     with tempfile.TemporaryDirectory() as tmp:
