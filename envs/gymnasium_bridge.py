@@ -135,7 +135,7 @@ class JaxGoalEnv(JaxGymEnv):
     """A goal-conditioned JAX env (Fetch) with gymnasium-robotics' goal-env interface: a Dict observation
     (observation, achieved_goal, desired_goal), `compute_reward(achieved_goal, desired_goal, info)` on any
     batch of goals (what HER relabels with; SB3's `HerReplayBuffer` calls it) and `info["is_success"]`. What
-    `gymnasium.make("jaxphase/FetchPickAndPlace-v0")` returns; `flat=True` gives the flat `Box` view instead."""
+    `gymnasium.make("jaxphase/fetch-pick-and-place-v0")` returns; `flat=True` gives the flat `Box` view instead."""
 
     def __init__(self, env: Any, render_mode: str | None = None):
         super().__init__(env, render_mode=render_mode)

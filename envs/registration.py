@@ -1,28 +1,43 @@
-"""gymnasium ids for this project's envs (registered by `import envs`).
+"""gymnasium ids for this project's envs (registered by `import envs`): `jaxphase/<env name>-v0`, the env name
+being the one `env.name` takes in a config and the CLI takes.
 
-    gymnasium.make("jaxphase/PyFlags-v0")                          # the JAX simulator, one env
-    gymnasium.make_vec("jaxphase/PyFlags-v0", num_envs=64)         # one jitted batch (JaxVectorEnv)
-    gymnasium.make("jaxphase/PyFlagsReference-v0")                 # the pymunk reference env
-    gymnasium.make("envs:jaxphase/FetchPickAndPlace-v0")           # "envs:" imports the package first; a goal env:
+    gymnasium.make("jaxphase/pyflags-v0")                          # the JAX simulator, one env
+    gymnasium.make_vec("jaxphase/pyflags-v0", num_envs=64)         # one jitted batch (JaxVectorEnv)
+    gymnasium.make("jaxphase/pyflags-reference-v0")                # the pymunk reference env
+    gymnasium.make("envs:jaxphase/fetch-pick-and-place-v0")        # "envs:" imports the package first; a goal env:
                                                                    # Dict obs + compute_reward (flat=True: Box(31))
 
 Keyword arguments go to the env's config (`PyFlagsConfig` or `FetchConfig`), e.g. `horizon=512`,
 `action_space="unit"` (PyFlags) or `backend="mjx"` (Fetch); `make_vec` also takes `autoreset_mode`.
+The CamelCase ids of earlier releases (`jaxphase/PyFlags-v0`, ...: `DEPRECATED_IDS`) still make the same envs
+for one release, with a DeprecationWarning.
 """
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import gymnasium as gym
 
-JAX_ENVS = {
-    "jaxphase/PyFlags-v0": "pyflags",
-    "jaxphase/PyFlagsReach-v0": "pyflags-reach",
-    "jaxphase/FetchPickAndPlace-v0": "fetch-pick-and-place",
-    "jaxphase/FetchSlide-v0": "fetch-slide",
+ENV_NAMES = ("pyflags", "pyflags-reach", "fetch-pick-and-place", "fetch-slide")
+
+
+def gym_id(name: str) -> str:
+    """The gymnasium id of the env called `name`: "fetch-slide" -> "jaxphase/fetch-slide-v0"."""
+    return f"jaxphase/{name}-v0"
+
+
+JAX_ENVS = {gym_id(name): name for name in ENV_NAMES}
+REFERENCE_ENVS = {gym_id("pyflags-reference"): "envs.registration:make_reference"}
+# the ids of earlier releases -> today's; registered for one release, each warns when made
+DEPRECATED_IDS = {
+    "jaxphase/PyFlags-v0": gym_id("pyflags"),  # deprecated
+    "jaxphase/PyFlagsReach-v0": gym_id("pyflags-reach"),  # deprecated
+    "jaxphase/FetchPickAndPlace-v0": gym_id("fetch-pick-and-place"),  # deprecated
+    "jaxphase/FetchSlide-v0": gym_id("fetch-slide"),  # deprecated
+    "jaxphase/PyFlagsReference-v0": gym_id("pyflags-reference"),  # deprecated
 }
-REFERENCE_ENVS = {"jaxphase/PyFlagsReference-v0": "envs.registration:make_reference"}
 
 
 def make_jax_env(name: str, **config: Any) -> Any:
@@ -68,8 +83,27 @@ def make_reference(render_mode: str | None = None, **config: Any) -> gym.Env:
     return ReferencePyFlags(PyFlagsConfig(**config), render_mode=render_mode)
 
 
+def _warn_deprecated(old_id: str) -> None:
+    warnings.warn(f"gymnasium id {old_id!r} is deprecated and goes in the next release: use "
+                  f"{DEPRECATED_IDS[old_id]!r}", DeprecationWarning, stacklevel=4)
+
+
+def make_single_deprecated(deprecated_id: str, **kwargs: Any) -> gym.Env:
+    """gymnasium entry point of an id of earlier releases: a DeprecationWarning, then today's env."""
+    _warn_deprecated(deprecated_id)
+    if DEPRECATED_IDS[deprecated_id] in REFERENCE_ENVS:
+        return make_reference(**kwargs)
+    return make_single(**kwargs)
+
+
+def make_vector_deprecated(deprecated_id: str, **kwargs: Any) -> gym.vector.VectorEnv:
+    """gymnasium vector entry point of an id of earlier releases: a DeprecationWarning, then today's batch."""
+    _warn_deprecated(deprecated_id)
+    return make_vector(**kwargs)
+
+
 def register_envs() -> None:
-    """Registers the ids above with gymnasium (idempotent)."""
+    """Registers the ids above with gymnasium (idempotent), and the deprecated ids of earlier releases."""
     for env_id, name in JAX_ENVS.items():
         if env_id not in gym.registry:
             gym.register(env_id, entry_point="envs.registration:make_single",
@@ -77,3 +111,13 @@ def register_envs() -> None:
     for env_id, entry in REFERENCE_ENVS.items():
         if env_id not in gym.registry:
             gym.register(env_id, entry_point=entry)
+    for old_id, new_id in DEPRECATED_IDS.items():
+        if old_id in gym.registry:
+            continue
+        if new_id in REFERENCE_ENVS:
+            gym.register(old_id, entry_point="envs.registration:make_single_deprecated",
+                         kwargs={"deprecated_id": old_id})
+        else:
+            gym.register(old_id, entry_point="envs.registration:make_single_deprecated",
+                         vector_entry_point="envs.registration:make_vector_deprecated",
+                         kwargs={"deprecated_id": old_id, "name": JAX_ENVS[new_id]})

@@ -2,13 +2,14 @@
 demonstrator (noise 0.5): our default TP, TP with its imitation annealed after beta 1, the appendix's TP and PPO,
 all at the same budget, and the noisy rule itself (docs/results.md, "Your own env"). One command:
 
-    python examples/mountaincar_temporal.py [--seeds 4] [--steps 1000000] [--out runs/mountaincar]
+    python examples/mountaincar_temporal.py [--seeds 4] [--steps 1000000] [--out runs/mountaincar] [--results DIR]
     python examples/mountaincar_temporal.py --smoke      # seconds: checks the pipeline (the test suite runs it)
 
 Every row trains the same seeds for the same env steps (one `jaxphase train`-style run each, through
 `jaxphase.driver.run_training` with the env and demonstrator given in Python). The policy alone (its mean
 action) then plays 64 episodes per seed (256 at 4 seeds), and the noisy rule 1,024. Writes
-docs/results/mountaincar-temporal.json (`--results` to write elsewhere): per row `policy_return`,
+mountaincar-temporal.json into `--out` (`--results` to write elsewhere; the committed one is in docs/results,
+which it overwrites only with `--force`): per row `policy_return`,
 `policy_return_se`, `policy_goal_rate` (and per seed), at the top `demonstrator_return`,
 `demonstrator_return_se`, `demonstrator_goal_rate`. Needs the optional extra gymnax (`pip install -e .[gymnax]`).
 """
@@ -166,7 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument("--steps", type=int, default=1_000_000, help="env steps per seed, every row")
     parser.add_argument("--out", default="runs/mountaincar")
-    parser.add_argument("--results", default=str(ROOT / "docs" / "results"))
+    parser.add_argument("--results", default=None, help="where the JSON goes (default: --out)")
+    parser.add_argument("--force", action="store_true", help="overwrite a result file committed to git")
     parser.add_argument("--smoke", action="store_true")
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.steps < 1:
@@ -176,6 +178,16 @@ def main(argv: list[str] | None = None) -> int:
         import gymnax  # noqa: F401
     except ImportError:
         print("mountaincar_temporal: needs gymnax: pip install -e '.[gymnax]'", file=sys.stderr)
+        return 2
+    from jaxphase.config import ConfigError
+    from jaxphase.reproduce.outputs import refuse_overwrite
+
+    results = Path(args.results or args.out)
+    path = results / ("mountaincar-temporal" + ("-smoke" if args.smoke else "") + ".json")
+    try:
+        refuse_overwrite([path], args.force)  # before any training
+    except ConfigError as err:
+        print(f"mountaincar_temporal: error: {err}", file=sys.stderr)
         return 2
     out, episodes = Path(args.out), (4 if args.smoke else 64)
     env, demonstrator = MountainCar(horizon=64 if args.smoke else None), noisy_rule()
@@ -210,9 +222,7 @@ def main(argv: list[str] | None = None) -> int:
                           "tp_beats_noisy_rule_by_2_se": tp["beats_noisy_rule_by_2_se"]}
     print(f"noisy rule: return {summary['demonstrator_return']:.1f} +- {summary['demonstrator_return_se']:.1f}, "
           f"goal {summary['demonstrator_goal_rate']:.3f}", file=sys.stderr)
-    results = Path(args.results)
     results.mkdir(parents=True, exist_ok=True)
-    path = results / ("mountaincar-temporal" + ("-smoke" if args.smoke else "") + ".json")
     path.write_text(json.dumps(summary, indent=1))
     print(path)
     return 0

@@ -52,14 +52,62 @@ def _probability(text: str) -> float:
     return value
 
 
+def _deprecation(what: str, instead: str) -> None:
+    """The one line on stderr that an old spelling prints (it keeps working for one release)."""
+    print(f"jaxphase: warning: {what} is deprecated (gone in the next release); use {instead}", file=sys.stderr)
+
+
+class _DeprecatedFlag(argparse.Action):
+    """An old flag name kept for one release: stores into the new flag's dest, with a deprecation line."""
+
+    def __init__(self, option_strings, dest, instead: str, **kwargs):
+        self.instead = instead
+        kwargs.setdefault("default", argparse.SUPPRESS)
+        kwargs.setdefault("help", argparse.SUPPRESS)
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        _deprecation(option_string, self.instead)
+        setattr(namespace, self.dest, values)
+
+
+def _renamed(flag: str, old: dict[str, str]):
+    """An argparse type: the value as given, or the new name of an old one (with a deprecation line); argparse's
+    `choices` then checks it."""
+
+    def parse(text: str) -> str:
+        if text in old:
+            _deprecation(f"{flag} {text}", f"{flag} {old[text]}")
+            return old[text]
+        return text
+
+    return parse
+
+
+FETCH_ENVS = ("fetch-pick-and-place", "fetch-slide")
+OLD_FETCH_NAMES = {"pick-and-place": "fetch-pick-and-place", "slide": "fetch-slide"}  # deprecated spellings
+# reproduce: the flags each experiment takes beyond --seeds, --out, --results, --force, --resume, --eval-episodes
+# and --quiet, and its scales; any other given flag is an error naming the experiments that take it
+REPRODUCE_FLAGS = {"pyflags-temporal": ("--rows",), "fetch-reward": ("--env", "--steps", "--rows"),
+                   "fetch-temporal": ("--env", "--steps")}
+REPRODUCE_SCALES = {"pyflags-temporal": ("cpu", "paper", "smoke", "demo"), "fetch-reward": ("cpu", "paper", "smoke"),
+                    "fetch-temporal": ("cpu", "smoke")}
+BENCH_SWEEP_PRESET = "configs/pyflags/temporal_cpu.yaml"  # `bench sweep` without a config
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from jaxphase import __version__
+
     parser = _Parser(prog="jaxphase", description="Task phasing in JAX.")
+    parser.add_argument("--version", action="version", version=f"jaxphase {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     play = sub.add_parser("play", help="play one PyFlags match and print the score")
     play.add_argument("--blue", choices=["rules", "random"], default="rules",
                       help="blue's policy: the rule player (mirrored red) or uniform random actions")
-    play.add_argument("--steps", type=_positive_int, default=2000, help="episode length (default 2000)")
+    play.add_argument("--horizon", type=_positive_int, default=2000, help="the match's length in env steps "
+                                                                          "(default 2000)")
+    play.add_argument("--steps", dest="horizon", type=_positive_int, action=_DeprecatedFlag, instead="--horizon")
     play.add_argument("--seed", type=_seed, default=0)
     play.add_argument("--eps", type=_probability, default=0.0,
                       help="demonstrator noise of the blue rule player (default 0: deterministic)")
@@ -85,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     pre = sub.add_parser("pretrain", help="warm start on the demonstrations (behaviour cloning + value "
                                           "pretraining) into a run directory for `train --init-from`")
     pre.add_argument("config", help="a preset with a pretrain: block or --set pretrain.bc_steps=..., e.g. "
-                                    "configs/fetch-pick-and-place/pretrain_cpu.yaml")
+                                    "configs/fetch-pick-and-place/reward_warm_cpu.yaml")
     pre.add_argument("--out", required=True, help="the run directory to write")
     pre.add_argument("--seeds", type=_positive_int, default=None, help="independent warm starts (one per seed)")
     pre.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
@@ -118,32 +166,40 @@ def build_parser() -> argparse.ArgumentParser:
                           "(--rows all: also Figures A.2, A.3's variants and ablations); "
                           "fetch-reward: Figures A.4 / A.5 (reward phasing V1, V2 vs PPO on the sparse reward); "
                           "fetch-temporal: TP V1 on Fetch from scratch against PPO (the paper left it empty)")
-    rep.add_argument("--env", choices=["pick-and-place", "slide"], default="pick-and-place",
-                     help="fetch-reward and fetch-temporal: the Fetch task (default pick-and-place)")
+    rep.add_argument("--env", type=_renamed("--env", OLD_FETCH_NAMES), choices=FETCH_ENVS, default=None,
+                     help="fetch-reward and fetch-temporal: the Fetch env (default fetch-pick-and-place)")
     rep.add_argument("--scale", choices=["cpu", "paper", "smoke", "demo"], default="cpu",
-                     help="cpu: the *_cpu.yaml presets (fetch-reward: under 90 minutes on 2 cores at --steps' "
-                          "default); paper: the appendix's settings; smoke: seconds, checks the pipeline only; "
-                          "demo (pyflags-temporal): TP V1 against PPO in a few minutes, what `make run` shows")
+                     help="cpu (default): the *_cpu.yaml presets (fetch-reward: under 90 minutes on 2 cores at "
+                          "--steps' default); paper (pyflags-temporal, fetch-reward): the appendix's settings; smoke: "
+                          "seconds, checks the pipeline only; demo (pyflags-temporal): TP V1 against PPO in a few "
+                          "minutes, what `make run` shows")
     rep.add_argument("--seeds", type=_positive_int, default=None,
-                     help="seeds per method, trained as one vmap (default 4 for pyflags-temporal, 2 for fetch-reward)")
-    rep.add_argument("--out", default=None, help="run directory (default runs/reproduce-<experiment>-<scale>)")
-    rep.add_argument("--results", default=None, help="where the figure and JSON go (default: --out)")
+                     help="seeds per method, trained as one vmap (default 4 for pyflags-temporal, 2 at its demo "
+                          "scale and for the Fetch experiments)")
+    rep.add_argument("--out", default=None, help="run directory (default runs/reproduce-<experiment>[-<task>]-<scale>)")
+    rep.add_argument("--results", default=None,
+                     help="where the figure, JSON and table go (default: --out, under runs/); name docs/results to "
+                          "update the committed results (with --force: a committed file is never overwritten "
+                          "without it)")
+    rep.add_argument("--force", action="store_true", help="overwrite result files committed to git")
     rep.add_argument("--resume", action="store_true", help="continue the methods' runs from their checkpoints")
     rep.add_argument("--eval-episodes", type=_positive_int, default=None,
                      help="pyflags-temporal: episodes per seed for the final policy (default 256; the demonstrator "
-                          "gets 4x); fetch-reward: the rule player's episodes (default 512)")
+                          "gets 4x); fetch-reward: the rule player's episodes (default 512); fetch-temporal: episodes "
+                          "per seed for the policy alone (default 256; the demonstrators get 16x)")
     rep.add_argument("--steps", type=_positive_int, default=None,
-                     help="fetch-reward only: the on-policy rows' env steps per seed (the authors' chain splits them "
-                          "into its stages; HER+demos and SAIL keep their presets'); default 307200 at --scale cpu, "
-                          "the presets' otherwise")
+                     help="fetch-reward and fetch-temporal: the on-policy rows' env steps per seed (fetch-reward: "
+                          "the authors' chain splits them into its stages, HER + demos and SAIL keep their presets'; "
+                          "default 307200 at --scale cpu, the presets' otherwise)")
     rep.add_argument("--rows", default=None, metavar="A,B",
-                     help="the rows to train, comma-separated, or all. fetch-reward: RP V1, RP V2, "
+                     help="pyflags-temporal and fetch-reward: the rows to train, comma-separated, or all. "
+                          "fetch-reward: RP V1, RP V2, "
                           "'PPO (warm start)', 'RP V1 appendix', PPO, \"authors' chain\" (these six by default), "
-                          "HER+demos, SAIL, RND; the warm start, 'BC + DAgger (warm start)' and BC always. "
+                          "'HER + demos', SAIL, RND; the warm start, 'BC + DAgger (warm start)' and BC always. "
                           "pyflags-temporal: by default at cpu scale the rows by what they assume ('TP act-only', "
                           "'BC then PPO', 'TP V1 appendix', 'TP V1', 'PPO + BC', DAgger, PPO, RND, 'TP V1 anneal', "
                           "'PPO + BC anneal', 'TP V1 filtered BC', 'PPO + filtered BC'); all adds TP V2, TP V3, "
-                          "'TP V1 authors', 'TP no IS', 'TP fixed step', HER+demos, SAIL; the demonstrator and the "
+                          "'TP V1 authors', 'TP no IS', 'TP fixed step', 'HER + demos', SAIL; the demonstrator and the "
                           "clean rule player always")
     rep.add_argument("--quiet", action="store_true", help="no progress output")
 
@@ -155,14 +211,17 @@ def build_parser() -> argparse.ArgumentParser:
     demos.add_argument("--seed", type=_seed, default=0)
     demos.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
 
-    bench = sub.add_parser("bench", help="speed benchmarks (ours and the alternative side by side)")
+    bench = sub.add_parser("bench", help="measurements: speed, startup, memory, the demonstrator's score (ours and "
+                                         "the alternative side by side; docs/benchmarks.md)")
     bench_sub = bench.add_subparsers(dest="bench", required=True, parser_class=_Parser)
     env = bench_sub.add_parser("env", help="env steps per second: JAX simulator vs the reference env")
     env.add_argument("domain", choices=["pyflags", "fetch-pick-and-place", "fetch-slide"])
     env.add_argument("--batches", type=_positive_int, nargs="+", default=None,
                      help="batch sizes (default: 1 256 4096 16384 for pyflags, 64 256 1024 for fetch)")
-    env.add_argument("--steps", type=_positive_int, default=None,
-                     help="lax.scan length (default 1000 for pyflags, 20 for fetch)")
+    env.add_argument("--scan-steps", type=_positive_int, default=None,
+                     help="steps each env of a batch takes per timed call, the lax.scan length (default 1000 for "
+                          "pyflags, 20 for fetch)")
+    env.add_argument("--steps", dest="scan_steps", type=_positive_int, action=_DeprecatedFlag, instead="--scan-steps")
     env.add_argument("--repeats", type=_positive_int, default=None,
                      help="timed runs per batch after a warm-up; the median is kept (default 3, fetch 2)")
     env.add_argument("--reference-steps", type=_positive_int, default=None,
@@ -178,17 +237,20 @@ def build_parser() -> argparse.ArgumentParser:
                           "else one per core; 1 = unsplit)")
     env.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ppo = bench_sub.add_parser("ppo", help="PPO steps/s and return: ours vs Brax's PPO vs SB3 (if installed)")
-    ppo.add_argument("--steps", type=_positive_int, default=204_800, help="training budget per trainer")
+    ppo.add_argument("--steps", type=_positive_int, default=204_800,
+                     help="env steps per seed (one seed) for each trainer (default 204800)")
     ppo.add_argument("--sb3-steps", type=_positive_int, default=None, help="SB3's budget (default: --steps)")
-    ppo.add_argument("--horizon", type=_positive_int, default=512)
+    ppo.add_argument("--horizon", type=_positive_int, default=512, help="episode length in env steps (default 512)")
     ppo.add_argument("--hidden", type=_positive_int, nargs="+", default=[64, 64])
-    ppo.add_argument("--task", choices=["pyflags", "pyflags-reach", "both"], default="both",
+    ppo.add_argument("--env", choices=["pyflags", "pyflags-reach", "both"], default="both",
                      help="pyflags (against the rule player), pyflags-reach (alone, where every trainer learns) or both")
+    ppo.add_argument("--task", dest="env", choices=["pyflags", "pyflags-reach", "both"], action=_DeprecatedFlag,
+                     instead="--env")
     ppo.add_argument("--json", action="store_true")
     bsw = bench_sub.add_parser("sweep", help="a 16-point x 4-seed sweep against one 64-seed run of the same preset "
                                              "(env steps/s, compile apart)")
-    bsw.add_argument("--config", default="configs/pyflags/temporal_cpu.yaml", help="the preset (default: the CPU "
-                                                                                     "temporal preset)")
+    bsw.add_argument("config", nargs="?", default=None, help=f"the preset (default {BENCH_SWEEP_PRESET})")
+    bsw.add_argument("--config", dest="config_flag", action=_DeprecatedFlag, instead="the positional config")
     bsw.add_argument("--points", type=_positive_int, default=16, help="grid points (default 16)")
     bsw.add_argument("--seeds", type=_positive_int, default=4, help="seeds per point (default 4; the single run "
                                                                     "gets points x seeds)")
@@ -199,15 +261,62 @@ def build_parser() -> argparse.ArgumentParser:
 
     sbh = bench_sub.add_parser("sb3-her", help="SB3's DDPG + HerReplayBuffer on our FetchPickAndPlace against on "
                                                "gymnasium-robotics' FetchPickAndPlace-v4 (steps/s, side by side)")
-    sbh.add_argument("--steps", type=_positive_int, default=3000, help="env steps on each env (default 3000)")
+    sbh.add_argument("--steps", type=_positive_int, default=3000,
+                     help="env steps per seed (one seed) on each env (default 3000)")
     sbh.add_argument("--json", action="store_true")
     off = bench_sub.add_parser("offpolicy", help="DDPG + HER on FetchPickAndPlace: ours vs SB3's HerReplayBuffer "
                                                  "(steps/s, success at equal steps)")
     off.add_argument("--steps", type=_offpolicy_steps, default=10_000,
-                     help="env steps per trainer, a multiple of 100 (2 episodes x 50 steps), >= 200 (default 10000)")
+                     help="env steps per seed (one seed) for each trainer, a multiple of 100 (2 episodes x 50 "
+                          "steps), >= 200 (default 10000)")
     off.add_argument("--no-profile", dest="profile", action="store_false",
                      help="skip the time split (ours with 1 update per cycle, SB3's updates timed, matmul peaks)")
     off.add_argument("--json", action="store_true")
+    from jaxphase.bench.demo_memory import PRESET as _demo_memory_preset
+    from jaxphase.bench.scale_out import BATCHINGS, INITS, PRESET as _scale_out_preset
+
+    bst = bench_sub.add_parser("startup", help="the driver's startup (compiles, first chunk) against seed count, "
+                                               "each in a fresh process")
+    bdv = bench_sub.add_parser("devices", help="the driver's env steps/s against host-device count, each in a fresh "
+                                               "process")
+    for p in (bst, bdv):
+        p.add_argument("config", nargs="?", default=_scale_out_preset, help=f"the preset (default {_scale_out_preset})")
+        p.add_argument("--chunk-iterations", type=_positive_int, default=2, help="iterations per chunk (default 2)")
+        p.add_argument("--chunks", type=_positive_int, default=3, help="chunks run, the first with its compile "
+                                                                      "(default 3)")
+        p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+        p.add_argument("--json", action="store_true")
+    bst.add_argument("--seeds", type=_positive_int, nargs="+", default=[4, 64], help="seed counts (default 4 64)")
+    bst.add_argument("--init", nargs="+", choices=INITS, default=list(INITS),
+                     help="how the seeds are initialised: map (sequential lax.map), vmap (default: both)")
+    bdv.add_argument("--devices", type=_positive_int, nargs="+", default=[1, 2, 4],
+                     help="host-device counts (default 1 2 4)")
+    bdv.add_argument("--seeds", type=_positive_int, default=64, help="seeds (default 64)")
+    bdv.add_argument("--init", choices=INITS, default="vmap", help="seed initialisation (default vmap)")
+    bdv.add_argument("--batching", nargs="+", choices=BATCHINGS, default=["vmap"],
+                     help="run.seed_batching layouts to measure (default vmap)")
+    bmt = bench_sub.add_parser("mjx-trace", help="Fetch MJX step program: trace, compile and steps/s, shipped vs the "
+                                                 "two older tracings, each in a fresh process")
+    bmt.add_argument("domain", nargs="?", choices=["fetch-slide", "fetch-pick-and-place"], default="fetch-slide")
+    bmt.add_argument("--batch", type=_positive_int, default=64, help="envs stepped together (default 64)")
+    bmt.add_argument("--scan-steps", type=_positive_int, default=10, help="lax.scan length of the rollout (default 10)")
+    bmt.add_argument("--repeats", type=_positive_int, default=2, help="rounds of the three variants (default 2)")
+    bmt.add_argument("--cpu-devices", type=_positive_int, default=None,
+                     help="JAX devices the CPU is split into (default: JAXPHASE_CPU_DEVICES, else one per core)")
+    bmt.add_argument("--json", action="store_true")
+    bdm = bench_sub.add_parser("demo-memory", help="reward phasing's demonstrations in memory: shared across seeds "
+                                                   "vs a copy per seed (XLA's memory analysis)")
+    bdm.add_argument("config", nargs="?", default=_demo_memory_preset,
+                     help=f"a reward-phasing preset (default {_demo_memory_preset})")
+    bdm.add_argument("--seeds", type=_positive_int, nargs="+", default=[1, 2, 4], help="seed counts (default 1 2 4)")
+    bdm.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    bdm.add_argument("--json", action="store_true")
+    bdo = bench_sub.add_parser("demonstrator", help="a preset's noisy demonstrator vs the clean rule: episode score on "
+                                                    "its protocol (what sets temporal.threshold)")
+    bdo.add_argument("configs", nargs="+", metavar="config", help="presets")
+    bdo.add_argument("--episodes", type=_int_in(2), default=512, help="episodes per player (default 512)")
+    bdo.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    bdo.add_argument("--json", action="store_true")
     return parser
 
 
@@ -241,7 +350,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "play":
         from jaxphase.play import play
 
-        result = play(blue=args.blue, steps=args.steps, seed=args.seed, eps=args.eps, video=args.video,
+        result = play(blue=args.blue, steps=args.horizon, seed=args.seed, eps=args.eps, video=args.video,
                       frame_skip=args.frame_skip)
         print(result.summary())
         return 0
@@ -261,8 +370,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         from jaxphase.bench.sweep import bench_sweep, format_table as sweep_table
         from jaxphase.config import ConfigError
 
+        if args.config is not None and getattr(args, "config_flag", None) is not None:
+            return _fail("bench sweep: the preset given twice (positional config and --config, its deprecated "
+                         "alias): give it once, as the positional config")
+        config = args.config or getattr(args, "config_flag", None) or BENCH_SWEEP_PRESET
         try:
-            result = bench_sweep(args.config, points=args.points, seeds=args.seeds, chunks=args.chunks,
+            result = bench_sweep(config, points=args.points, seeds=args.seeds, chunks=args.chunks,
                                  chunk_iterations=args.chunk_iterations, progress=None if args.json else print)
         except ConfigError as err:
             return _fail(str(err))
@@ -274,23 +387,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         from jaxphase.bench.fetch import bench_fetch, format_table as fetch_table
 
         result = bench_fetch(args.domain.removeprefix("fetch-"), tuple(args.backends), tuple(args.batches or (64, 256, 1024)),
-                             args.steps or 20, args.repeats or 2, args.reference_steps or 2000,
+                             args.scan_steps or 20, args.repeats or 2, args.reference_steps or 2000,
                              progress=None if args.json else print)
         print(json.dumps(result) if args.json else fetch_table(result))
         return 0
     if args.command == "bench" and args.bench == "env":
         from jaxphase.bench.env import bench_pyflags, format_table
 
-        result = bench_pyflags(args.batches or [1, 256, 4096, 16384], args.steps or 1000, args.repeats or 3,
+        result = bench_pyflags(args.batches or [1, 256, 4096, 16384], args.scan_steps or 1000, args.repeats or 3,
                                args.reference_steps or 3000, progress=None if args.json else print)
         print(json.dumps(result) if args.json else format_table(result))
         return 0
     if args.command == "bench" and args.bench == "ppo":
         from jaxphase.bench.ppo import bench_ppo, format_table as ppo_table
 
-        tasks = ("pyflags", "pyflags-reach") if args.task == "both" else (args.task,)
+        envs = ("pyflags", "pyflags-reach") if args.env == "both" else (args.env,)
         result = bench_ppo(steps=args.steps, sb3_steps=args.sb3_steps, horizon=args.horizon, hidden=tuple(args.hidden),
-                           tasks=tasks, progress=None if args.json else print)
+                           envs=envs, progress=None if args.json else print)
         print(json.dumps(result) if args.json else ppo_table(result))
         return 0
     if args.command == "bench" and args.bench == "sb3-her":
@@ -305,7 +418,59 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = bench_offpolicy(steps=args.steps, profile=args.profile, progress=None if args.json else print)
         print(json.dumps(result) if args.json else offpolicy_table(result))
         return 0
+    if args.command == "bench" and args.bench in ("startup", "devices", "mjx-trace", "demo-memory", "demonstrator"):
+        return _bench_measurement(args)
     raise AssertionError(args)  # argparse guarantees one of the above
+
+
+def _bench_measurement(args: argparse.Namespace) -> int:
+    """`jaxphase bench startup|devices|mjx-trace|demo-memory|demonstrator`: run it, print its table or JSON."""
+    from jaxphase.bench.child import ChildError
+    from jaxphase.config import ConfigError, load_config
+
+    say = None if args.json else print
+    try:
+        if args.bench in ("startup", "devices"):
+            from jaxphase.bench import scale_out
+
+            load_config(args.config, args.overrides)  # a bad preset or --set fails here, not in every child
+            if args.bench == "startup":
+                result = scale_out.bench_startup(args.config, args.overrides, args.seeds, args.init,
+                                                 args.chunk_iterations, args.chunks, progress=say)
+                table = scale_out.format_startup(result)
+            else:
+                result = scale_out.bench_devices(args.config, args.overrides, args.devices, args.seeds, args.init,
+                                                 args.batching, args.chunk_iterations, args.chunks, progress=say)
+                table = scale_out.format_devices(result)
+        elif args.bench == "mjx-trace":
+            import os
+
+            from jaxphase.bench import mjx_trace
+
+            cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+            env_devices = os.environ.get("JAXPHASE_CPU_DEVICES", str(cores))
+            if args.cpu_devices is None and not env_devices.isdigit():
+                return _fail(f"JAXPHASE_CPU_DEVICES={env_devices!r}: not a device count (or pass --cpu-devices)")
+            devices = args.cpu_devices or int(env_devices)
+            result = mjx_trace.bench_mjx_trace(args.domain.removeprefix("fetch-"), args.batch, args.scan_steps,
+                                               args.repeats, devices, progress=say)
+            table = mjx_trace.format_table(result)
+        elif args.bench == "demo-memory":
+            from jaxphase.bench import demo_memory
+
+            result = demo_memory.bench_demo_memory(args.config, args.overrides, args.seeds, progress=say)
+            table = demo_memory.format_table(result)
+        else:
+            from jaxphase.bench import demonstrator
+
+            result = demonstrator.bench_demonstrator(args.configs, args.episodes, args.overrides, progress=say)
+            table = demonstrator.format_table(result)
+    except ConfigError as err:
+        return _fail(str(err))
+    except ChildError as err:
+        return _fail(str(err), 1)
+    print(json.dumps(result) if args.json else table)
+    return 0
 
 
 def _split_cpu_for_trainer(devices: int) -> None:
@@ -438,37 +603,64 @@ def _demos(args: argparse.Namespace) -> int:
     return 0
 
 
+def _reproduce_flag_errors(args: argparse.Namespace) -> str | None:
+    """Why the flags given do not fit the experiment (one line naming the flag and where it applies), or None."""
+    experiment = args.experiment
+    given = {"--env": args.env, "--steps": args.steps, "--rows": args.rows}
+    for flag, value in given.items():
+        if value is not None and flag not in REPRODUCE_FLAGS[experiment]:
+            takers = [e for e, flags in REPRODUCE_FLAGS.items() if flag in flags]
+            return f"{flag} is for {' and '.join(takers)}, not {experiment}"
+    if args.scale not in REPRODUCE_SCALES[experiment]:
+        return f"--scale {args.scale}: {experiment} allows {', '.join(REPRODUCE_SCALES[experiment])}"
+    return None
+
+
+def _reproduce_rows(text: str | None) -> tuple[str, ...] | None:
+    """--rows as row names; a row name of an earlier release is renamed, with a deprecation line."""
+    from jaxphase.reproduce.pyflags_temporal import DEPRECATED_ROWS
+
+    if not text:
+        return None
+    rows = []
+    for r in (r.strip() for r in text.split(",")):
+        if r in DEPRECATED_ROWS:
+            _deprecation(f"--rows {r!r}", repr(DEPRECATED_ROWS[r]))
+            r = DEPRECATED_ROWS[r]
+        if r:
+            rows.append(r)
+    return tuple(rows)
+
+
 def _reproduce(args: argparse.Namespace) -> int:
+    problem = _reproduce_flag_errors(args)
+    if problem:
+        return _fail(problem)
     from jaxphase.config import ConfigError
     from jaxphase.driver import TrainingDiverged
     from jaxphase.reproduce.pyflags_temporal import format_summary, reproduce_pyflags_temporal
 
-    rows = tuple(r.strip() for r in args.rows.split(",") if r.strip()) if args.rows else None
+    rows = _reproduce_rows(args.rows)
+    env = args.env or FETCH_ENVS[0]
+    common = dict(resume=args.resume, show_progress=not args.quiet, force=args.force)
     try:
         if args.experiment == "fetch-temporal":
             from jaxphase.reproduce.fetch_temporal import format_summary, reproduce_fetch_temporal
 
-            if rows is not None:
-                raise ConfigError("--rows is for pyflags-temporal and fetch-reward; fetch-temporal trains TP V1, "
-                                  "PPO + BC, TP act-only and PPO")
-            rep = reproduce_fetch_temporal(args.env, args.scale, args.seeds or 2, args.out, args.results, args.resume,
-                                           args.eval_episodes, show_progress=not args.quiet, steps=args.steps)
+            rep = reproduce_fetch_temporal(env, args.scale, args.seeds or 2, args.out, args.results,
+                                           eval_episodes=args.eval_episodes, steps=args.steps, **common)
             print(format_summary(rep.summary))
             print(f"summary: {rep.json}")
             return 0
         if args.experiment == "fetch-reward":
             from jaxphase.reproduce.fetch_reward import format_summary, reproduce_fetch_reward
 
-            if args.scale == "demo":
-                raise ConfigError("--scale demo is for pyflags-temporal; fetch-reward allows cpu, paper, smoke")
-            rep = reproduce_fetch_reward(args.env, args.scale, args.seeds or 2, args.out, args.results, args.resume,
-                                         args.eval_episodes, show_progress=not args.quiet, rows=rows, steps=args.steps)
+            rep = reproduce_fetch_reward(env, args.scale, args.seeds or 2, args.out, args.results,
+                                         demo_episodes=args.eval_episodes, rows=rows, steps=args.steps, **common)
         else:
-            if args.steps is not None:
-                raise ConfigError("--steps is for fetch-reward; pyflags-temporal's budgets are its presets'")
             default_seeds = 2 if args.scale == "demo" else 4
-            rep = reproduce_pyflags_temporal(args.scale, args.seeds or default_seeds, args.out, args.results, args.resume,
-                                             args.eval_episodes, show_progress=not args.quiet, rows=rows)
+            rep = reproduce_pyflags_temporal(args.scale, args.seeds or default_seeds, args.out, args.results,
+                                             eval_episodes=args.eval_episodes, rows=rows, **common)
     except ConfigError as err:
         return _fail(str(err))
     except TrainingDiverged as err:

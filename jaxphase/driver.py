@@ -113,7 +113,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     n_chunks = -(-cfg.iterations // per_chunk)
     batch = cfg.steps_per_iteration
     total = n_chunks * per_chunk * batch
-    bar = _progress(total, done_chunks * per_chunk * batch, show_progress and primary)
+    bar = ProgressBar(total, done_chunks * per_chunk * batch, show_progress and primary)
     key = episode_metrics_of(trainer.env).headline
     start = time.perf_counter()
     sps = math.nan
@@ -146,7 +146,7 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
         return None
 
     metrics = read_metrics(out / "metrics.csv")
-    title = f"{cfg.env.name} / {cfg.method}: {_label(key)}"
+    title = f"{cfg.env.name} / {method_record.display(cfg.method)}: {_label(key)}"
     demo = None
     record = method_record.get(cfg.method)
     if record.reports_demonstrator:  # the line the policy must pass, measured on the training protocol
@@ -268,7 +268,7 @@ def _nanmean(x) -> float:
     return float(np.nanmean(x)) if np.any(~np.isnan(x)) else math.nan
 
 
-class _progress:
+class ProgressBar:
     """A tqdm bar over env steps showing SPS and the latest episode figures (ETA comes from tqdm)."""
 
     def __init__(self, total: int, initial: int, enabled: bool, desc: str = "train"):

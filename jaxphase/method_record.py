@@ -22,7 +22,8 @@ BUILTIN = ("jaxphase.ppo.record", "jaxphase.temporal.record", "jaxphase.reward.r
 class MethodRecord:
     """One method of `jaxphase train`.
 
-    name: the value of `config.method`.
+    name: the value of `config.method` (one spelling: ppo, temporal, reward, rnd, her_demos, sail).
+    display: how tables, figures and logs print the method ("TP", "HER + demos"); default: the name.
     build: on_policy: (cfg, raw_env, policy_fn, spec, demonstrations, demonstrator) -> jaxphase.algorithm.Algorithm,
       what the method adds to PPO's loop; off_policy: (cfg) -> the off-policy trainer.
     trainer: "on_policy" (PPO's loop, jaxphase.onpolicy.train) or "off_policy" (jaxphase.offpolicy.train).
@@ -43,6 +44,7 @@ class MethodRecord:
 
     name: str
     build: Callable
+    display: str = ""
     trainer: str = "on_policy"
     section: str | None = None
     needs_demonstrator: bool = False
@@ -63,6 +65,8 @@ class MethodRecord:
             raise ValueError(f"MethodRecord({self.name!r}).trainer={self.trainer!r}: allowed values are {list(TRAINERS)}")
         if not self.name or not isinstance(self.name, str):
             raise ValueError(f"MethodRecord.name={self.name!r}: expected a non-empty string")
+        if not self.display:
+            object.__setattr__(self, "display", self.name)
 
 
 _RECORDS: dict[str, MethodRecord] = {}
@@ -100,6 +104,11 @@ def get(name: str) -> MethodRecord:
     if name not in _RECORDS:
         raise KeyError(f"method={name!r}: not a registered method; allowed: {', '.join(_RECORDS)}")
     return _RECORDS[name]
+
+
+def display(name: str) -> str:
+    """The name tables, figures and logs print for method `name` (its record's `display`)."""
+    return get(name).display
 
 
 def is_off_policy(name: str) -> bool:

@@ -303,7 +303,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
     """Train every point of the grid x `seeds` (default run.seeds) as one program into `out`: config.yaml (the
     preset with --set, without the grid), sweep.json (the grid and the final figures), sweep.csv (a row per
     point, seed and iteration) and sweep.png (a curve per point, mean over seeds with the min..max band)."""
-    from jaxphase.driver import _progress
+    from jaxphase.driver import ProgressBar
 
     seeds = seeds or base.run.seeds
     base = dataclasses.replace(base, run=dataclasses.replace(base.run, seeds=seeds))  # as config.yaml records it
@@ -327,7 +327,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
     per_chunk = cfg.run.chunk_iterations
     n_chunks = -(-cfg.iterations // per_chunk)
     batch = cfg.steps_per_iteration
-    bar = _progress(n_chunks * per_chunk * batch * n_points * seeds, 0, show_progress, desc="sweep")
+    bar = ProgressBar(n_chunks * per_chunk * batch * n_points * seeds, 0, show_progress, desc="sweep")
     summary_key = sweep.headline
     history: dict[str, list[np.ndarray]] = {}
     columns = None
@@ -379,7 +379,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
 
     secondary = "beta" if method_record.get(cfg.method).phased and "beta" in full else None
     plot = sweep_curves(steps, full, [grid.label(p) for p in range(n_points)], out / "sweep.png", summary_key,
-                        f"{cfg.env.name} / {cfg.method}: sweep of {n_points} points x {seeds} seeds", secondary)
+                        f"{cfg.env.name} / {method_record.display(cfg.method)}: sweep of {n_points} points x {seeds} seeds", secondary)
     points = []
     for p in range(n_points):
         per_seed = {k: [_latest_finished(full[k][p, s], full["episodes"][p, s]) for s in range(seeds)]

@@ -74,7 +74,7 @@ def test_importing_an_env_installs_the_brax_shim_and_the_reference_env_needs_no_
     import envs.pyflags.env  # noqa: F401
 
     assert hasattr(jax, "device_put_replicated")
-    probe = ("import sys, envs, envs.pyflags.reference, gymnasium as gym; gym.make('jaxphase/PyFlagsReference-v0'); "
+    probe = ("import sys, envs, envs.pyflags.reference, gymnasium as gym; gym.make('jaxphase/pyflags-reference-v0'); "
              "print('jax' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

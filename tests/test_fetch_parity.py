@@ -105,7 +105,7 @@ def test_object_stays_on_table_after_reset(task):
 # 3e-7 to 8e-7 m where the fingers stay clear of their joint stops but only to 6e-5 m (pick-and-place) and 9.5e-5 m
 # (Slide) where a finger rests on its stop: the stop's limit row switches on and off from substep to substep,
 # decided by the sign of a distance near 0 that float32 and float64 round apart (`python
-# benchmarks/finger_stops.py`). With float64 physics every probe, resting stops included, is held to 1e-5 m.
+# benchmarks/pilots/finger_stops.py`). With float64 physics every probe, resting stops included, is held to 1e-5 m.
 GRIP_TOL = {"mujoco": 1e-3, "mjx": 1e-3}
 BACKEND_GRIP_TOL = 1e-5  # the target
 

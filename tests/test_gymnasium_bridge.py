@@ -11,20 +11,38 @@ from gymnasium.utils.env_checker import check_env
 import envs  # noqa: F401  (registers the ids)
 from envs.gymnasium_bridge import JaxVectorEnv
 from envs.pyflags import PyFlagsConfig, PyFlagsReach
-from envs.registration import JAX_ENVS, REFERENCE_ENVS
+from envs.registration import DEPRECATED_IDS, JAX_ENVS, REFERENCE_ENVS
 
 
 def test_every_env_has_a_registered_id():
     for env_id in [*JAX_ENVS, *REFERENCE_ENVS]:
         assert env_id in gym.registry
-    assert gym.spec("jaxphase/PyFlags-v0").vector_entry_point == "envs.registration:make_vector"
+    assert gym.spec("jaxphase/pyflags-v0").vector_entry_point == "envs.registration:make_vector"
+    assert sorted(JAX_ENVS) == ["jaxphase/fetch-pick-and-place-v0", "jaxphase/fetch-slide-v0", "jaxphase/pyflags-reach-v0",
+                                "jaxphase/pyflags-v0"]
+    assert all(env_id == f"jaxphase/{name}-v0" for env_id, name in JAX_ENVS.items())  # derived from the env name
+
+
+@pytest.mark.parametrize("old_id", sorted(DEPRECATED_IDS))
+def test_the_ids_of_earlier_releases_still_make_the_env_and_warn(old_id):
+    """One release of grace: the CamelCase ids make the same env as today's id, with a DeprecationWarning."""
+    kwargs = {"backend": "mujoco"} if "Fetch" in old_id else {"horizon": 4}
+    with pytest.warns(DeprecationWarning, match=DEPRECATED_IDS[old_id]):
+        env = gym.make(old_id, **kwargs)
+    new = gym.make(DEPRECATED_IDS[old_id], **kwargs)
+    assert type(env.unwrapped) is type(new.unwrapped) and env.observation_space == new.observation_space
+    env.close()
+    new.close()
+    if "Reference" not in old_id and "Fetch" not in old_id:
+        with pytest.warns(DeprecationWarning):
+            gym.make_vec(old_id, num_envs=2, horizon=4).close()
 
 
 @pytest.mark.parametrize("env_id,kwargs", [
-    ("jaxphase/PyFlags-v0", {"horizon": 16}),
-    ("jaxphase/PyFlagsReach-v0", {"horizon": 16}),
-    ("jaxphase/FetchPickAndPlace-v0", {"backend": "mujoco"}),
-    ("jaxphase/PyFlagsReference-v0", {"horizon": 16}),
+    ("jaxphase/pyflags-v0", {"horizon": 16}),
+    ("jaxphase/pyflags-reach-v0", {"horizon": 16}),
+    ("jaxphase/fetch-pick-and-place-v0", {"backend": "mujoco"}),
+    ("jaxphase/pyflags-reference-v0", {"horizon": 16}),
 ])
 def test_check_env_passes_on_the_gymnasium_views(env_id, kwargs):
     env = gym.make(env_id, **kwargs)
@@ -40,7 +58,7 @@ def test_check_env_passes_on_the_gymnasium_views(env_id, kwargs):
 @pytest.fixture(scope="module")
 def reach_vec():
     """pyflags-reach with a 5-step horizon: every episode is truncated on its 5th step."""
-    return gym.make_vec("jaxphase/PyFlagsReach-v0", num_envs=3, horizon=5)
+    return gym.make_vec("jaxphase/pyflags-reach-v0", num_envs=3, horizon=5)
 
 
 def test_make_vec_returns_one_jitted_batch_with_gymnasium_metadata(reach_vec):
@@ -127,7 +145,7 @@ def test_sb3_adapter_reports_the_terminal_observation_and_the_time_limit():
 # --- Fetch as a drop-in for gymnasium-robotics (issue 39) ------------------------------------------------
 @pytest.fixture(scope="module")
 def fetch_goal_env():
-    return gym.make("jaxphase/FetchPickAndPlace-v0", backend="mujoco")
+    return gym.make("jaxphase/fetch-pick-and-place-v0", backend="mujoco")
 
 
 def test_fetch_ids_give_the_goal_env_interface(fetch_goal_env):
@@ -139,7 +157,7 @@ def test_fetch_ids_give_the_goal_env_interface(fetch_goal_env):
         "observation": (25,), "achieved_goal": (3,), "desired_goal": (3,)}
     check_env(env.unwrapped, skip_render_check=True)
     obs, _ = env.reset(seed=5)
-    flat = gym.make("jaxphase/FetchPickAndPlace-v0", backend="mujoco", flat=True)
+    flat = gym.make("jaxphase/fetch-pick-and-place-v0", backend="mujoco", flat=True)
     flat_obs, _ = flat.reset(seed=5)
     assert flat.observation_space.shape == (31,)
     np.testing.assert_array_equal(np.concatenate([obs["achieved_goal"], obs["desired_goal"], obs["observation"]]),
@@ -160,7 +178,7 @@ def test_fetch_ids_give_the_goal_env_interface(fetch_goal_env):
 
 
 def test_fetch_vector_env_gives_dict_observations():
-    venv = gym.make_vec("jaxphase/FetchPickAndPlace-v0", num_envs=2, backend="mujoco")
+    venv = gym.make_vec("jaxphase/fetch-pick-and-place-v0", num_envs=2, backend="mujoco")
     obs, _ = venv.reset(seed=0)
     assert obs["observation"].shape == (2, 25) and obs["desired_goal"].shape == (2, 3)
     assert venv.observation_space["achieved_goal"].shape == (2, 3)

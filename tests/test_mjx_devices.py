@@ -115,7 +115,7 @@ def test_chunked_vmap_of_a_float64_function_over_two_devices_under_the_trainers_
 
 def test_chunked_vmap_traces_its_function_once(child):
     """One trace serves both custom_vmap's primal and the batch rule (before: two; the second cost Slide's
-    MJX step about 3 s of tracing, benchmarks/mjx_step_program.py); unbatched calls give the function's own
+    MJX step about 3 s of tracing, `jaxphase bench mjx-trace`); unbatched calls give the function's own
     values."""
     assert child["traces_once"] == 1 and child["traces_twice"] == 2
     assert child["once_equal"] and child["single_equal"]

@@ -1,5 +1,5 @@
 """The off-policy methods' hooks alone (`jaxphase.offpolicy.hooks`), each checked against a hand computation
-without building the loop: HER+demos' Q-filtered BC term, SAIL's shaped reward, target smoothing and delay."""
+without building the loop: HER + demos' Q-filtered BC term, SAIL's shaped reward, target smoothing and delay."""
 
 from __future__ import annotations
 

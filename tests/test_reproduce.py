@@ -98,7 +98,7 @@ def test_paper_presets_carry_table_a1_and_the_spec():
 
 # One row per kind of trainer (temporal phasing and its fixed-step schedule, an off-policy baseline, PPO + RND):
 # the pipeline is the same for every row, and the rows' presets are checked apart without training (below).
-SMOKE_ROWS = ("TP V1", "HER+demos", "RND", "BC then PPO")  # in METHODS' order, as the command lists them
+SMOKE_ROWS = ("TP V1", "HER + demos", "RND", "BC then PPO")  # in METHODS' order, as the command lists them
 
 
 def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
@@ -111,7 +111,7 @@ def test_reproduce_smoke_writes_a_figure_and_a_summary(tmp_path):
         assert np.isfinite(r["final_score"]) and np.isfinite(r["policy_score"]) and r["policy_score_se"] >= 0
         assert name in ("PPO", "BC then PPO") + BASELINES or np.isfinite(r["rule_distance"]), name  # every TP method
         assert 0.0 <= r["final_beta"] <= 1.0 and len(r["final_beta_per_seed"]) == 2
-    for name in ("HER+demos", "RND"):  # no demonstrator in control: the policy acts on every step
+    for name in ("HER + demos", "RND"):  # no demonstrator in control: the policy acts on every step
         assert summary["methods"][name]["final_beta"] == 1.0, name
     assert summary["methods"]["TP V1"]["final_beta"] > 0.0  # smoke games all end 0-0: every window passes
     for name, r in summary["methods"].items():  # issue 38's fields, on every row
@@ -298,7 +298,7 @@ def test_policy_alone_refuses_an_unknown_action_mode_and_the_noise_table_a_non_r
 
     with pytest.raises(ValueError, match="actions must be one of sampled, mean"):
         policy_episode_scores(tmp_path, load_config("configs/pyflags/temporal_cpu.yaml"), 2, actions="greedy")
-    path = Path(__file__).parent.parent / "benchmarks" / "policy_noise.py"
+    path = Path(__file__).parent.parent / "benchmarks" / "pilots" / "policy_noise.py"
     spec = importlib.util.spec_from_file_location("policy_noise", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -310,7 +310,7 @@ def test_window_means_by_hand_and_the_disc_option_pilots_bad_input_exits_2(tmp_p
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).parent.parent / "benchmarks" / "disc_option_pilots.py"
+    path = Path(__file__).parent.parent / "benchmarks" / "pilots" / "disc_option_pilots.py"
     spec = importlib.util.spec_from_file_location("disc_option_pilots", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

@@ -14,7 +14,7 @@ from jaxphase.reproduce.fetch_temporal import curriculum_effect
 
 def test_fetch_temporal_smoke_writes_its_rows_and_json(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["reproduce", "fetch-temporal", "--env", "pick-and-place", "--scale", "smoke", "--seeds", "2",
+    assert main(["reproduce", "fetch-temporal", "--env", "fetch-pick-and-place", "--scale", "smoke", "--seeds", "2",
                  "--out", str(out), "--quiet"]) == 0
     summary = json.loads((out / "fetch-temporal-pick-and-place-smoke.json").read_text())
     assert list(summary["rows"]) == ["TP V1", "PPO + BC", "TP act-only", "PPO"]

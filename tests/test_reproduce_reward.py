@@ -102,7 +102,7 @@ def test_every_row_builds_its_stage_configs_at_every_scale(task):
     from jaxphase.reproduce.fetch_reward import SCALES, stage_config, warm_start_config
 
     assert set(METHODS) == {"RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO", "authors' chain",
-                            "BC + DAgger (warm start)", "BC", "HER+demos", "SAIL", "RND"}
+                            "BC + DAgger (warm start)", "BC", "HER + demos", "SAIL", "RND"}
     for scale in SCALES:
         assert warm_start_config(task, scale, 3).pretrain.bc_steps > 0
         for m, stages in methods(task).items():
@@ -122,7 +122,7 @@ def test_each_rows_assumption_is_read_from_its_stages_and_the_warm_start(scale):
     from jaxphase.reproduce.pyflags_temporal import assumes
 
     expected = {"RP V1": "queryable rule", "RP V2": "queryable rule", "PPO (warm start)": "queryable rule",
-                "RP V1 appendix": "act-only", "PPO": "none", "authors' chain": "act-only", "HER+demos": "act-only",
+                "RP V1 appendix": "act-only", "PPO": "none", "authors' chain": "act-only", "HER + demos": "act-only",
                 "SAIL": "act-only", "RND": "none"}
     warm = warm_start_config("pick-and-place", scale, 1)
     labels = {}
@@ -150,8 +150,8 @@ def test_default_rows_and_steps_give_the_cpu_budget_that_fits_90_minutes(tmp_pat
     assert [stage_config("pick-and-place", st, "cpu", 2, CPU_STEPS).ppo.total_steps
             for st in rows["authors' chain"]] == [102_400] * 3  # one budget split by the chain's stages
     assert stage_config("pick-and-place", rows["RND"][0], "cpu", 2, CPU_STEPS).ppo.total_steps == 307_200
-    her = stage_config("pick-and-place", rows["HER+demos"][0], "cpu", 2, CPU_STEPS)
-    assert her.offpolicy.total_steps == stage_config("pick-and-place", rows["HER+demos"][0], "cpu", 2).offpolicy.total_steps
+    her = stage_config("pick-and-place", rows["HER + demos"][0], "cpu", 2, CPU_STEPS)
+    assert her.offpolicy.total_steps == stage_config("pick-and-place", rows["HER + demos"][0], "cpu", 2).offpolicy.total_steps
     assert stage_config("pick-and-place", rows["PPO"][0], "cpu", 2).ppo.total_steps == 614_400  # the preset's own
     out = str(tmp_path / "x")
     assert main(["reproduce", "fetch-reward", "--steps", "100", "--out", out, "--quiet"]) == 2
@@ -221,7 +221,7 @@ def test_reproduce_fetch_reward_smoke_writes_its_rows_figure_and_json(tmp_path, 
     assert 0.0 <= s["idle_success"] < 0.1  # zero actions: only goals that start at the cube
     assert 0.0 <= s["random_success"] < 0.1  # flailing: goals that start at the cube, and lucky pushes
     assert set(s["rp_v1_beats_by_more_than_the_seed_spread"]) == {"BC + DAgger (warm start)", "PPO"}  # the others did not train
-    assert s["command"].startswith("jaxphase reproduce fetch-reward --env pick-and-place")
+    assert s["command"].startswith("jaxphase reproduce fetch-reward --env fetch-pick-and-place")
     assert s["command"].endswith("--rows " + ",".join(SMOKE_ROWS))
     img = imageio.imread(rep.figure)
     assert img.ndim == 3 and img.shape[0] > 400
@@ -260,7 +260,7 @@ def test_metrics_windows_by_hand_and_bad_input_exits_2(tmp_path, capsys):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).parent.parent / "benchmarks" / "metrics_windows.py"
+    path = Path(__file__).parent.parent / "benchmarks" / "pilots" / "metrics_windows.py"
     spec = importlib.util.spec_from_file_location("metrics_windows", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -280,7 +280,7 @@ def test_budget_prefix_tells_a_prefix_from_a_different_run_and_exits_2_on_none(t
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).parent.parent / "benchmarks" / "budget_prefix.py"
+    path = Path(__file__).parent.parent / "benchmarks" / "pilots" / "budget_prefix.py"
     spec = importlib.util.spec_from_file_location("budget_prefix", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

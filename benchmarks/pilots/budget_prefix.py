@@ -1,7 +1,7 @@
 """Is a shorter run the first part of a longer one? Per row, the logged metric of two reproductions compared over
 the shorter run's iterations, and each row's final-10% window of the shorter length in both.
 
-    python benchmarks/budget_prefix.py SHORT_DIR LONG_DIR [--key step_success]
+    python benchmarks/pilots/budget_prefix.py SHORT_DIR LONG_DIR [--key step_success]
 
 SHORT_DIR and LONG_DIR are `jaxphase reproduce fetch-reward --out` directories (the same seeds, different
 --steps). A row's schedule (w, the late phase, the learning rate) follows the update count, not the budget, so a

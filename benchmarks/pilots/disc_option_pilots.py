@@ -1,7 +1,7 @@
 """Discriminator-option pilots of docs/results.md (issue 21): which option keeps the AIRL discriminator informative.
 
-    python benchmarks/disc_option_pilots.py [--steps 204800] [--seeds 2] [--only NAME,NAME]
-    python benchmarks/disc_option_pilots.py --base configs/fetch-pick-and-place/reward_warm_cpu.yaml \
+    python benchmarks/pilots/disc_option_pilots.py [--steps 204800] [--seeds 2] [--only NAME,NAME]
+    python benchmarks/pilots/disc_option_pilots.py --base configs/fetch-pick-and-place/reward_warm_cpu.yaml \
         --init-from runs/reproduce/warm-start --out runs/pilots/disc-warm [--only ...]
 
 Each variant is a list of `--set` overrides of the base preset (default
@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "benchmarks" / "pilots"))
 
 from temporal_pilots import select_variants  # noqa: E402
 

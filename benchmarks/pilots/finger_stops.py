@@ -11,7 +11,7 @@ CPU default since 2026-12-16; the state is float32 between env steps in both bac
 side, the MJX-vs-C grip gap per probe, the grip against gymnasium, the demonstrator's success in each
 backend, and the ratios of the worst gaps.
 
-    python benchmarks/finger_stops.py [--task slide] [--json]
+    python benchmarks/pilots/finger_stops.py [--env fetch-slide] [--json]
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import subprocess
 import sys
 import time
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 SETTINGS = {"float32": (True, "float32"), "float32-unlimited": (False, "float32"), "float64": (True, "float64")}
@@ -61,17 +61,18 @@ def measure(task: str, limited: bool, precision: str) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--task", default="slide", choices=("slide", "pick-and-place"))
+    parser.add_argument("--env", default="fetch-slide", choices=("fetch-slide", "fetch-pick-and-place"))
     parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     parser.add_argument("--_one", choices=tuple(SETTINGS), help=argparse.SUPPRESS)
     args = parser.parse_args()
+    args.task = args.env.removeprefix("fetch-")
     if args._one:
         print(json.dumps(measure(args.task, *SETTINGS[args._one])))
         return
     rows = {}
     for setting in SETTINGS:
         print(f"{args.task}, MJX {setting}: running (about 2 minutes)...", file=sys.stderr, flush=True)
-        proc = subprocess.run([sys.executable, __file__, "--task", args.task, "--_one", setting], cwd=REPO,
+        proc = subprocess.run([sys.executable, __file__, "--env", args.env, "--_one", setting], cwd=REPO,
                               capture_output=True, text=True)
         if proc.returncode:
             sys.exit(f"the {setting} run failed:\n{proc.stderr[-3000:]}")

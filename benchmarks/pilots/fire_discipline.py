@@ -3,7 +3,7 @@ with spurious shots and Gaussian steering noise added (docs/results.md, "Why bea
 hard here"). Each row: the rule action, plus with probability p_fire a shot where the rule holds fire, plus
 N(0, ang_std^2) and N(0, lin_std^2) on the angular and linear actions; 1,024 episodes of the CPU protocol.
 
-    python benchmarks/fire_discipline.py
+    python benchmarks/pilots/fire_discipline.py
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from jaxphase.config import load_config  # noqa: E402
 from jaxphase.envs_registry import make_env  # noqa: E402
@@ -39,7 +39,7 @@ def score(env, horizon: int, p_fire: float, ang_std: float, lin_std: float, epis
 
 
 def main() -> int:
-    cfg = load_config(Path(__file__).resolve().parent.parent / "configs/pyflags/temporal_cpu.yaml")
+    cfg = load_config(Path(__file__).resolve().parents[2] / "configs/pyflags/temporal_cpu.yaml")
     env, _ = make_env(cfg.env)
     print("| spurious fire per step | angular std | linear std | score +- s.e. |\n| --- | --- | --- | --- |")
     for p, a, l in ROWS:

@@ -1,6 +1,6 @@
 """A run's logged metric in windows of env steps, per seed, as the markdown tables of docs/results.md.
 
-    python benchmarks/metrics_windows.py RUN [RUN ...] [--key step_success] [--window 102400] [--digits 3]
+    python benchmarks/pilots/metrics_windows.py RUN [RUN ...] [--key step_success] [--window 102400] [--digits 3]
 
 Each cell is the mean of the metric over the iterations whose env steps (per seed) fall in the window, one value
 per seed joined by " / "; iterations where the metric is not logged (NaN) are left out, and a window with none

@@ -1,7 +1,7 @@
 """Can XLA:CPU overlap a host-bound rollout with gradient steps? (the lever of docs/benchmarks.md, off-policy)
 
-    python benchmarks/overlap_probe.py [--repeats 5] [--sleep-ms 2] [--steps 100] [--updates 40]
-    python benchmarks/overlap_probe.py --workload her [--repeats 5]   # rounds of the four schedules in turn
+    python benchmarks/pilots/overlap_probe.py [--repeats 5] [--sleep-ms 2] [--steps 100] [--updates 40]
+    python benchmarks/pilots/overlap_probe.py --workload her [--repeats 5]   # rounds of the four schedules in turn
 
 `--workload her` times the real cycle of `jaxphase bench offpolicy` (our DDPG + HER on FetchPickAndPlace, the
 MuJoCo C backend, 2 envs x 50 steps then 40 gradient steps of batch 256): the trainer's own `rollout` and

@@ -2,7 +2,7 @@
 the reported score), with its most likely action, and with only the steering or only the fire decision taken
 at its most likely value; the clean rule player and the 0.2-noisy demonstrator on the same protocol.
 
-    python benchmarks/policy_noise.py runs/diag-v1 --episodes 256
+    python benchmarks/pilots/policy_noise.py runs/diag-v1 --episodes 256
 
 RUN is a run directory of `jaxphase train` (a PyFlags PPO or temporal-phasing preset). Prints a Markdown
 table (mean over seeds +- standard error from the episodes, then the per-seed means).
@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from jaxphase.config import ConfigError, load_config  # noqa: E402
 from jaxphase.evaluate import demonstrator_score, rule_score  # noqa: E402

@@ -12,7 +12,7 @@ Two measurements, side by side in one run:
    collision-free for the fingers (no finger-puck contacts: not a usable model, only the cost of those two
    pairs). The first call (compile and one step) is apart; then the median of `--steps` steps.
 
-    python benchmarks/slide_collision_cost.py
+    python benchmarks/pilots/slide_collision_cost.py
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ routine. For each shape this runs, in a fresh process with the CPU split into on
 call timed) and over `--c-episodes` MuJoCo C episodes, both from the same reset seeds. It prints a table
 and each shape's MJX speed as a ratio to the prism's.
 
-    python benchmarks/slide_puck_shape.py
+    python benchmarks/pilots/slide_puck_shape.py
 """
 
 from __future__ import annotations
@@ -132,5 +132,5 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
     sys.exit(main())

@@ -8,8 +8,8 @@ checkpoints; a finished variant is not retrained) and is measured the same way:
   (beta = 1, sampled actions, --episodes per seed; mean and standard error), and over the last 10% of
   iterations the mean log(pi/q) on demonstrator steps and the mean |policy mean - rule action|.
 
-    python benchmarks/temporal_pilots.py imitation --steps 3000000 --seeds 2
-    python benchmarks/temporal_pilots.py imitation --only sil-rule,awr-rule
+    python benchmarks/pilots/temporal_pilots.py imitation --steps 3000000 --seeds 2
+    python benchmarks/pilots/temporal_pilots.py imitation --only sil-rule,awr-rule
 
 Prints a Markdown table (the rows of docs/results.md's pilot tables) and writes it with the numbers as JSON
 beside the runs. The groups below are the pilots of docs/results.md, so each row there can be rerun.
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 def _every_step(loss: str, coef: float, target: str = "rule", *extra: str) -> list[str]:
@@ -56,7 +56,7 @@ GROUPS: dict[str, dict[str, list[str]]] = {
         "all-steps coef 2 ent 0.001": _every_step("sil", 2.0, "rule", "ppo.ent_coef=0.001"),
     },
     # How hard the rule labels pull, and what they say (2026-12-19/20): the old default's policy alone lost most
-    # in its fire decision (benchmarks/policy_noise.py). The rule's fire label spikes to 1 for the one step the
+    # in its fire decision (benchmarks/pilots/policy_noise.py). The rule's fire label spikes to 1 for the one step the
     # gun is loaded (then 0 for 100 steps of reload, where the game ignores fire): rule_intent labels fire = 1
     # through the reload, the same play.
     "dagger": {

@@ -1,6 +1,6 @@
 """The warm-start pilots of docs/results.md ("The warm start"): behaviour cloning alone against BC + DAgger.
 
-    python benchmarks/warm_start_pilots.py [--only NAME,NAME] [--seeds 2]
+    python benchmarks/pilots/warm_start_pilots.py [--only NAME,NAME] [--seeds 2]
 
 Each variant pretrains `--seeds` seeds on the same demonstrations (reward.demo_episodes of the rule player,
 collected once per variant with the same key) with `jaxphase.pretrain` and prints the held-out action error

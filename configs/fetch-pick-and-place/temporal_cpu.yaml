@@ -6,7 +6,7 @@
 # four uniform values; log q its density), the player the authors' code mixes with. The episode score is the
 # number of steps at the goal (reward_form paper: 0/1 per step, of 50); beta rises by alpha after a window of
 # 64 episodes whose mean score reaches the threshold: the noisy demonstrator's own mean, 512 episodes of
-# `python benchmarks/demonstrator_scores.py configs/fetch_*/temporal_cpu.yaml` (docs/results.md).
+# `jaxphase bench demonstrator configs/fetch-*/temporal_cpu.yaml` (docs/results.md).
 base: ppo_cpu.yaml
 method: temporal
 temporal:

@@ -186,7 +186,7 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
     `devices` > 1 the batch is first split evenly over the first `devices` local JAX devices by
     `shard_map`, each running its share in chunks (on XLA:CPU, split into one device per core by
     `envs.fetch.xla_flags.request_cpu_devices`, the shares run on the cores in parallel). `trace_once=False`
-    traces `fn` for the primal and again for the batch, as before 2026-12-16 (benchmarks/mjx_step_program.py).
+    traces `fn` for the primal and again for the batch, as before 2026-12-16 (`jaxphase bench mjx-trace`).
     `x64`: `fn` computes in float64 inside (float32 in and out): each device's share then runs as one opaque
     primitive, traced and lowered under `jax.enable_x64` (`envs.fetch.local_x64.float64_call`), in the same
     chunks; `trace_once` does not apply there."""
@@ -196,7 +196,7 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
     def one_env(example, batched: int = 0) -> Callable:
         """fn for one env of `example`'s types (less a leading batch axis if `batched`), run as its jaxpr:
         `custom_vmap` traces its primal even where only the batch rule runs, and the second trace of MJX's
-        step cost about 3 of its 15 s of tracing (Slide, batch 64: benchmarks/mjx_step_program.py). `fn`
+        step cost about 3 of its 15 s of tracing (Slide, batch 64: `jaxphase bench mjx-trace`). `fn`
         must not close over traced values: its jaxpr is kept for later calls."""
         if not trace_once:
             return fn
@@ -287,7 +287,7 @@ class MjxPhysics:
         # MuJoCo C's equality rows (see envs/fetch/mjx_step.py); False gives plain mjx.step, for comparison
         self._substep = mjx_step.make_step(model) if c_equality else mjx.step
         # trace_once / share_kinematics False: the step program as before 2026-12-16, for
-        # benchmarks/mjx_step_program.py (the same arithmetic; see chunked_vmap and _step_one)
+        # `jaxphase bench mjx-trace` (the same arithmetic; see chunked_vmap and _step_one)
         self._share_kinematics = share_kinematics and c_equality
         self.model = model
         self.n_substeps = n_substeps

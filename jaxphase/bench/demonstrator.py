@@ -1,47 +1,42 @@
-"""The episode score of a preset's demonstrator (its noisy rule player, as temporal phasing mixes with it) and
-of the clean rule, on the preset's own protocol: what sets a TP preset's `temporal.threshold`.
-
-    python benchmarks/demonstrator_scores.py configs/fetch-pick-and-place/temporal_cpu.yaml \
-        configs/fetch-slide/temporal_cpu.yaml [--episodes 512]
-
-Prints one line per preset: mean +- standard error over the episodes, both players on the same keys.
+"""`jaxphase bench demonstrator`: the episode score of a preset's demonstrator (the noisy rule player temporal
+phasing mixes with) against the clean rule, on the preset's own protocol (env, horizon, opponent), both on the
+same episode keys: what sets a temporal-phasing preset's `temporal.threshold`, and the level a policy must pass
+to beat the rule it learns from.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
+from typing import Callable, Sequence
 
 
-def main(argv: list[str] | None = None) -> int:
-    from jaxphase.config import ConfigError, load_config
+def bench_demonstrator(configs: Sequence[str], episodes: int = 512, overrides: Sequence[str] = (),
+                       progress: Callable[[str], None] | None = print) -> dict:
+    """One row per preset (mean and standard error over `episodes` episodes); returns the `--json` object.
+    Raises `jaxphase.config.ConfigError` for a preset that does not load."""
+    from jaxphase.config import load_config
     from jaxphase.evaluate import demonstrator_score, rule_score
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("presets", nargs="+")
-    parser.add_argument("--episodes", type=int, default=512)
-    args = parser.parse_args(argv)
-    if args.episodes < 2:
-        print("demonstrator_scores: --episodes must be >= 2", file=sys.stderr)
-        return 2
-    for preset in args.presets:
-        try:
-            cfg = load_config(preset)
-        except ConfigError as err:
-            print(f"demonstrator_scores: {err}", file=sys.stderr)
-            return 2
-        demo, demo_se = demonstrator_score(cfg, args.episodes)
-        rule, rule_se = rule_score(cfg, args.episodes)
+    if episodes < 2:
+        raise ValueError(f"episodes must be >= 2 (a standard error), got {episodes}")
+    say = progress or (lambda _msg: None)
+    loaded = [(c, load_config(c, list(overrides))) for c in configs]  # every preset checked before the first run
+    rows = []
+    for config, cfg in loaded:
+        demo, demo_se = demonstrator_score(cfg, episodes)
+        rule, rule_se = rule_score(cfg, episodes)
         t = cfg.temporal
-        print(f"{preset}: noisy demonstrator (noise {t.demo_noise}, {t.demo_noise_mode}, jitter {t.demo_jitter}) "
-              f"{demo:.3f} +- {demo_se:.3f}; clean rule {rule:.3f} +- {rule_se:.3f} ({args.episodes} episodes; "
-              f"threshold now {t.threshold})", flush=True)
-    return 0
+        rows.append({"config": config, "demo_noise": t.demo_noise, "demo_noise_mode": t.demo_noise_mode,
+                     "demo_jitter": t.demo_jitter, "demonstrator": demo, "demonstrator_se": demo_se,
+                     "rule": rule, "rule_se": rule_se, "threshold": t.threshold})
+        say(f"  {config}: demonstrator {demo:.3f}, rule {rule:.3f}")
+    return {"episodes": episodes, "overrides": list(overrides), "rows": rows}
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def format_table(result: dict) -> str:
+    lines = []
+    for r in result["rows"]:
+        lines.append(f"{r['config']}: noisy demonstrator (noise {r['demo_noise']}, {r['demo_noise_mode']}, jitter "
+                     f"{r['demo_jitter']}) {r['demonstrator']:.3f} +- {r['demonstrator_se']:.3f}; clean rule "
+                     f"{r['rule']:.3f} +- {r['rule_se']:.3f} ({result['episodes']} episodes; temporal.threshold "
+                     f"now {r['threshold']})")
+    return "\n".join(lines)

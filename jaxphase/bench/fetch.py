@@ -34,7 +34,9 @@ def _actions(seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-1, 1, (ACTION_TABLE, 4)).astype(np.float32)
 
 
-def _rollout(env: Fetch, batch: int, steps: int) -> Callable:
+def jax_rollout(env: Fetch, batch: int, steps: int) -> Callable:
+    """The bench's jitted workload: `lax.scan` of `steps` vmapped env steps from `batch` states, each env taking
+    the fixed table's actions (env i at step t: entry (i + 17 t) mod 251); returns the observations' checksum."""
     table = jnp.asarray(_actions())
     ids = jnp.arange(batch)
 
@@ -65,7 +67,7 @@ def bench_backend(task: str, backend: str, batch: int, steps: int, repeats: int)
         cfg = FetchConfig(task=task, backend=backend, horizon=10**9)
     env = Fetch(cfg)
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
-    compile_s, run_s = time_compiled(_rollout(env, batch, steps), state, repeats)
+    compile_s, run_s = time_compiled(jax_rollout(env, batch, steps), state, repeats)
     return {"backend": backend, "batch": batch, "steps_per_s": batch * steps / run_s,
             "compile_s": compile_s, "run_s": run_s}
 

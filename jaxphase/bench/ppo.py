@@ -1,6 +1,6 @@
 """`jaxphase bench ppo`: our PPO, Brax's PPO and (if installed) Stable-Baselines3's PPO, side by side.
 
-Per task (`pyflags`: against the red rule player; `pyflags-reach`: alone, dense reward, where every trainer
+Per env (`--env`: `pyflags`, against the red rule player; `pyflags-reach`: alone, dense reward, where every trainer
 learns): same budget, same network (separate actor and critic MLPs, tanh), same batch (num_envs x
 unroll_length per update, split in num_minibatches, update_epochs passes), observation normalisation on for
 all (ours: `ppo.normalize_observations`, Brax: `normalize_observations=True`, SB3: `VecNormalize` without
@@ -51,7 +51,7 @@ def _flops_per_env_step(obs: int, hidden: tuple[int, ...], actions: int, epochs:
     return (actor + critic) + critic + epochs * 3 * (actor + critic)
 
 
-TASKS = ("pyflags", "pyflags-reach")
+ENVS = ("pyflags", "pyflags-reach")
 EVAL_EPISODES = 16
 
 
@@ -156,7 +156,7 @@ def _sb3(task: str, view: str, steps: int, horizon: int, hidden: tuple[int, ...]
     return {"sps": sps, "return": ret, "steps": steps}
 
 
-def _bench_task(task: str, steps: int, sb3_steps: int, horizon: int, hidden: tuple[int, ...], num_envs: int,
+def _bench_env(task: str, steps: int, sb3_steps: int, horizon: int, hidden: tuple[int, ...], num_envs: int,
                 unroll: int, minibatches: int, epochs: int, say: Callable) -> dict:
     args = (horizon, tuple(hidden), num_envs, unroll, minibatches, epochs, say)
     say(f"{task}: {steps:,} steps, network {tuple(hidden)} tanh (actor and critic), batch {num_envs} x {unroll}, "
@@ -179,19 +179,19 @@ def _bench_task(task: str, steps: int, sb3_steps: int, horizon: int, hidden: tup
 
 def bench_ppo(steps: int = 204_800, sb3_steps: int | None = None, horizon: int = 512, hidden=(64, 64),
               num_envs: int = 32, unroll: int = 64, minibatches: int = 4, epochs: int = 4,
-              tasks: tuple[str, ...] = TASKS, progress: Callable[[str], None] | None = print) -> dict:
-    """{task: figures} for each of `tasks`, plus the matmul peak and our share of it (on the first task)."""
+              envs: tuple[str, ...] = ENVS, progress: Callable[[str], None] | None = print) -> dict:
+    """{"envs": {env name: figures}} for each of `envs`, plus the matmul peak and our share of it (on the first)."""
     say = progress or (lambda _m: None)
-    for task in tasks:
-        if task not in TASKS:
-            raise ValueError(f"task={task!r}: allowed values are {list(TASKS)}")
+    for name in envs:
+        if name not in ENVS:
+            raise ValueError(f"env={name!r}: allowed values are {list(ENVS)}")
     peak = matmul_peak()
     say(f"f32 matmul peak (2048^3, jit): {peak / 1e9:,.1f} GFLOP/s")
-    result: dict = {"matmul_peak_gflops": peak / 1e9, "tasks": {}}
-    for task in tasks:
-        result["tasks"][task] = _bench_task(task, steps, sb3_steps or steps, horizon, tuple(hidden), num_envs, unroll,
+    result: dict = {"matmul_peak_gflops": peak / 1e9, "envs": {}}
+    for name in envs:
+        result["envs"][name] = _bench_env(name, steps, sb3_steps or steps, horizon, tuple(hidden), num_envs, unroll,
                                             minibatches, epochs, say)
-    first = result["tasks"][tasks[0]]
+    first = result["envs"][envs[0]]
     flops = _flops_per_env_step(136, tuple(hidden), 3, epochs) * first["ours_sps"]
     result.update({"ours_gflops": flops / 1e9, "ours_peak_fraction": flops / peak})
     return result
@@ -202,8 +202,8 @@ def format_table(r: dict) -> str:
         return "-" if x is None else format(x, fmt)
 
     lines = []
-    for task, t in r["tasks"].items():
-        lines += [f"{task}", f"  {'':16} {'steps/s':>12} {'final return':>13}",
+    for name, t in r["envs"].items():
+        lines += [f"{name}", f"  {'':16} {'steps/s':>12} {'final return':>13}",
                   f"  {'ours':16} {t['ours_sps']:>12,.0f} {t['ours_return']:>+13.3f}",
                   f"  {'brax':16} {t['brax_sps']:>12,.0f} {t['brax_return']:>+13.3f}",
                   f"  {'sb3 (jax env)':16} {cell(t['sb3_sps'], '>12,.0f')} {cell(t['sb3_return'], '>+13.3f')}"]

@@ -1,12 +1,12 @@
 """`jaxphase bench sb3-her`: Stable-Baselines3's DDPG + `HerReplayBuffer` on our FetchPickAndPlace (the gymnasium
-id `jaxphase/FetchPickAndPlace-v0`, MuJoCo C backend, gymnasium-robotics' goal-env interface) against the same
+id `jaxphase/fetch-pick-and-place-v0`, MuJoCo C backend, gymnasium-robotics' goal-env interface) against the same
 learner on gymnasium-robotics' `FetchPickAndPlace-v4`, side by side in one run.
 
 The same SB3 settings on both sides (HER "future", k = 4; batch 256; a (256, 256, 256) MultiInputPolicy;
 learning_starts 1000, one gradient step per env step), one seed, `--steps` env steps each. The figure is SB3's
 env steps per second, learning included: what a user of SB3 sees when swapping the env. Ours steps one jitted
 env per call (no batching: SB3 steps one env), so the ratio measures the env call and SB3's HER bookkeeping
-on our Dict observations, not our vectorised throughput (`jaxphase bench env fetch` measures that).
+on our Dict observations, not our vectorised throughput (`jaxphase bench env fetch-pick-and-place` measures that).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ def _ours():
 
     import envs  # noqa: F401  (registers the ids)
 
-    return gym.make("jaxphase/FetchPickAndPlace-v0", backend="mujoco")
+    return gym.make("jaxphase/fetch-pick-and-place-v0", backend="mujoco")
 
 
 def _gymnasium_robotics():
@@ -57,7 +57,7 @@ def steps_per_second(make_env: Callable, steps: int) -> dict:
 
 def bench_sb3_her(steps: int = 3000, progress: Callable | None = print) -> dict:
     say = progress or (lambda *_: None)
-    say(f"SB3 DDPG + HER, {steps} steps on jaxphase/FetchPickAndPlace-v0 (ours, MuJoCo C)")
+    say(f"SB3 DDPG + HER, {steps} steps on jaxphase/fetch-pick-and-place-v0 (ours, MuJoCo C)")
     ours = steps_per_second(_ours, steps)
     say(f"SB3 DDPG + HER, {steps} steps on FetchPickAndPlace-v4 (gymnasium-robotics)")
     theirs = steps_per_second(_gymnasium_robotics, steps)
@@ -66,7 +66,7 @@ def bench_sb3_her(steps: int = 3000, progress: Callable | None = print) -> dict:
 
 
 def format_table(result: dict) -> str:
-    rows = [("jaxphase/FetchPickAndPlace-v0", result["ours"]), ("FetchPickAndPlace-v4", result["gymnasium_robotics"])]
+    rows = [("jaxphase/fetch-pick-and-place-v0", result["ours"]), ("FetchPickAndPlace-v4", result["gymnasium_robotics"])]
     lines = [f"{'env':<32} {'steps':>7} {'wall s':>8} {'steps/s':>9}"]
     lines += [f"{name:<32} {r['steps']:>7} {r['wall_s']:>8.1f} {r['steps_per_s']:>9.1f}" for name, r in rows]
     lines.append(f"ratio ours / gymnasium-robotics: {result['ratio']:.2f}x (SB3's learner included on both sides)")

@@ -105,9 +105,11 @@ def bench_sweep(config: str, points: int = 16, seeds: int = 4, chunks: int = 3, 
 
 
 def format_table(r: dict) -> str:
+    from jaxphase.method_record import display
+
     rows = [("one run of {} seeds".format(r["runs"]), r["single"]),
             ("sweep {} points x {} seeds".format(r["points"], r["seeds_per_point"]), r["sweep"])]
-    lines = [f"{r['config']} ({r['method']}), {r['chunk_iterations']} iteration(s) per chunk, "
+    lines = [f"{r['config']} ({display(r['method'])}), {r['chunk_iterations']} iteration(s) per chunk, "
              f"{r['env_steps_per_chunk']:,} env steps per chunk, median of {r['chunks']} timed chunks",
              f"{'':<28} {'env steps/s':>12} {'compile s':>10}"]
     for name, x in rows:

@@ -50,9 +50,9 @@ def act_only(cfg) -> str:
     return "act-only"  # both learn from recorded demonstration episodes
 
 
-HER_DEMOS = register(MethodRecord(name="her_demos", build=build, trainer="off_policy", section="her",
+HER_DEMOS = register(MethodRecord(name="her_demos", display="HER + demos", build=build, trainer="off_policy", section="her",
                                   needs_demonstrator=True, check=check_her, assumes=act_only,
                                   options={"hooks": her_demos_hooks}))
-SAIL = register(MethodRecord(name="sail", build=build, trainer="off_policy", section="sail",
+SAIL = register(MethodRecord(name="sail", display="SAIL", build=build, trainer="off_policy", section="sail",
                              needs_demonstrator=True, check=check_sail, assumes=act_only,
                              options={"hooks": sail_hooks}))

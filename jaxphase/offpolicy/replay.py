@@ -50,11 +50,11 @@ def insert(buffer: EpisodeBuffer, episodes: dict) -> EpisodeBuffer:
     next n slots, overwriting the oldest once full."""
     n = episodes["action"].shape[0]
     slots = (buffer.position + jnp.arange(n)) % buffer.capacity
-    return _write(buffer, slots, episodes).replace(position=(buffer.position + n) % buffer.capacity,
+    return write_slots(buffer, slots, episodes).replace(position=(buffer.position + n) % buffer.capacity,
                                                    count=jnp.minimum(buffer.count + n, buffer.capacity))
 
 
-def _write(buffer: EpisodeBuffer, slots: jax.Array, episodes: dict) -> EpisodeBuffer:
+def write_slots(buffer: EpisodeBuffer, slots: jax.Array, episodes: dict) -> EpisodeBuffer:
     ret = episode_returns(episodes)
     return buffer.replace(obs=buffer.obs.at[slots].set(episodes["obs"]),
                           action=buffer.action.at[slots].set(episodes["action"]),

@@ -7,7 +7,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from jaxphase.offpolicy.replay import EpisodeBuffer, _write, episode_returns
+from jaxphase.offpolicy.replay import EpisodeBuffer, episode_returns, write_slots
 
 
 def replace_worse(teacher: EpisodeBuffer, episodes: dict) -> tuple[EpisodeBuffer, jax.Array]:
@@ -21,7 +21,7 @@ def replace_worse(teacher: EpisodeBuffer, episodes: dict) -> tuple[EpisodeBuffer
         better = returns[i] > jnp.min(kept)
         free = buf.count < buf.capacity
         slot = jnp.where(free, buf.count, jnp.argmin(kept))
-        written = _write(buf, slot[None], jax.tree.map(lambda x: x[i][None], episodes))
+        written = write_slots(buf, slot[None], jax.tree.map(lambda x: x[i][None], episodes))
         written = written.replace(count=jnp.where(free, buf.count + 1, buf.count),
                                   position=jnp.where(free, (buf.count + 1) % buf.capacity, buf.position))
         buf = jax.tree.map(lambda new, old: jnp.where(better, new, old), written, buf)

@@ -11,4 +11,4 @@ def build(cfg, raw_env, policy_fn, spec, demonstrations=None, demonstrator=None)
     return ppo_algorithm(cfg, policy_fn, spec)
 
 
-RECORD = register(MethodRecord(name="ppo", build=build))
+RECORD = register(MethodRecord(name="ppo", display="PPO", build=build))

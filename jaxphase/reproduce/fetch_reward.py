@@ -2,10 +2,12 @@
 
 Trains reward phasing V1 (constant), V2 (random), plain PPO and the paper's baselines (HER with
 demonstrations on DDPG, SAIL on TD3, RND on PPO) on the sparse target reward (presets in
-configs/fetch_<task>/, seeds as one vmap, through the same driver as `jaxphase train`, so each run keeps
+configs/fetch-<task>/, seeds as one vmap, through the same driver as `jaxphase train`, so each run keeps
 its logs, checkpoints and demonstrations and `--resume` continues), measures the rule player's per-step
 success on the same protocol, and writes a figure (per-step success and beta against training steps,
-mean and min..max over seeds) and a JSON summary.
+mean and min..max over seeds), a JSON summary and a Markdown table (under runs/ unless `--results` says
+otherwise: `jaxphase.reproduce.outputs`). The env is named as everywhere (`fetch-pick-and-place`,
+`fetch-slide`); the results keep their file names (`fetch-reward-pick-and-place.json`).
 """
 
 from __future__ import annotations
@@ -25,11 +27,13 @@ import numpy as np
 from jaxphase import method_record
 from jaxphase.config import ConfigError, TrainConfig, load_config, load_preset
 from jaxphase.logs import read_metrics
-from jaxphase.reproduce.pyflags_temporal import ACT_ONLY, NONE, QUERYABLE, Reproduction, _cores, assumes, \
+from jaxphase.reproduce.outputs import output_dirs, refuse_overwrite
+from jaxphase.reproduce.pyflags_temporal import ACT_ONLY, HER_DEMOS, NONE, QUERYABLE, Reproduction, cpu_cores, assumes, \
     refuse_existing_runs
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
-TASKS = ("pick-and-place", "slide")
+ENVS = ("fetch-pick-and-place", "fetch-slide")
+TASKS = tuple(e.removeprefix("fetch-") for e in ENVS)  # the short form: results' file stems, FetchConfig.task
 SCALES = ("cpu", "paper", "smoke")
 # The paper's three presets per task (Figures A.4, A.5): method -> preset stem ("_cpu" added at CPU scale)
 PAPER_PRESETS = {"RP V1": "reward", "RP V2": "reward_v2", "PPO": "ppo"}
@@ -42,7 +46,7 @@ class Stage:
     """One training run of the reproduction: a preset stem, overrides, and the run it starts from."""
 
     run: str  # directory under --out
-    stem: str  # preset stem in configs/fetch_<task>/ ("_cpu" added at CPU scale)
+    stem: str  # preset stem in configs/fetch-<task>/ ("_cpu" added at CPU scale)
     overrides: tuple[str, ...] = ()
     init_from: str | None = None  # another stage's run directory, or WARM_START
     steps_share: int = 1  # the stage trains total_steps / steps_share (the chain's stages split one budget)
@@ -67,7 +71,7 @@ def methods(task: str) -> dict[str, tuple[Stage, ...]]:
         "RP V1 appendix": (Stage("rp-v1-appendix", "reward"),),
         "PPO": (Stage("ppo", "ppo"),),
         "authors' chain": tuple(chain),
-        "HER+demos": (Stage("her-demos", "her_demos"),),
+        HER_DEMOS: (Stage("her_demos", "her_demos"),),
         "SAIL": (Stage("sail", "sail"),),
         "RND": (Stage("rnd", "rnd"),),
     }
@@ -78,7 +82,7 @@ def off_policy(path: Path) -> bool:
     return method_record.is_off_policy(load_preset(path)[0].get("method", TrainConfig.method))
 
 
-# The rows a call trains when --rows is not given: issue 21's comparison. The baselines (HER+demos, SAIL, RND)
+# The rows a call trains when --rows is not given: issue 21's comparison. The baselines (HER + demos, SAIL, RND)
 # train with --rows all or by name; with them a CPU-scale call takes about 3 hours instead of under 90 minutes.
 DEFAULT_ROWS = ("RP V1", "RP V2", "PPO (warm start)", "RP V1 appendix", "PPO", "authors' chain")
 # The on-policy rows' budget per seed at CPU scale (the *_cpu.yaml presets say 614,400): at 307,200 the default
@@ -121,6 +125,15 @@ SMOKE_DEMOS = {"her_demos": ["her.demo_episodes=2", "her.demo_batch_size=8"],
 # The paper's end values (Figures A.4, A.5) and its rule players' per-step success (spec).
 PAPER = {"pick-and-place": {"RP V1": 0.75, "RP V2": 0.035, "demonstrator": 0.36},
          "slide": {"RP V1": 0.23, "RP V2": 0.12, "demonstrator": 0.115}}
+
+
+def fetch_task(env: str) -> str:
+    """The task of a Fetch env name ("fetch-slide" -> "slide"); the short form passes through (this module's
+    functions take either). A ConfigError naming --env and the allowed names otherwise."""
+    task = env.removeprefix("fetch-")
+    if task not in TASKS:
+        raise ConfigError(f"--env {env!r}: allowed {', '.join(ENVS)}")
+    return task
 
 
 def preset_path(task: str, stem: str, scale: str) -> Path:
@@ -319,7 +332,7 @@ def smooth(x: np.ndarray, k: int) -> np.ndarray:
 # One colour per row, none shared with another row or with the floors' lines (C3: random actions; black: the rule
 # player, zero actions; the BC line takes its warm-start rows' C2)
 COLOURS = {"RP V1": "C0", "RP V2": "C1", "PPO": "C7", "PPO (warm start)": "C2", "RP V1 appendix": "C4",
-           "authors' chain": "C5", "HER+demos": "C8", "SAIL": "C9", "RND": "C6"}
+           "authors' chain": "C5", HER_DEMOS: "C8", "SAIL": "C9", "RND": "C6"}
 
 
 def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, idle: float | None = None,
@@ -392,10 +405,11 @@ def spread_check(per_seed: dict[str, list[float]], method: str, others: tuple[st
     return out
 
 
-def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", seeds: int = 2,
+def reproduce_fetch_reward(env: str = "fetch-pick-and-place", scale: str = "cpu", seeds: int = 2,
                            out: str | Path | None = None, results: str | Path | None = None, resume: bool = False,
                            demo_episodes: int | None = None, show_progress: bool = True,
-                           rows: tuple[str, ...] | None = None, steps: int | None = None) -> Reproduction:
+                           rows: tuple[str, ...] | None = None, steps: int | None = None,
+                           force: bool = False) -> Reproduction:
     """The comparison's rows (`rows`: names, ("all",), or None for DEFAULT_ROWS; the two pretrain-only rows and the
     warm start always), one after the other in this process, the on-policy rows at `steps` env steps per seed
     (default: CPU_STEPS at CPU scale, the presets' budgets otherwise): the shared warm start (`jaxphase
@@ -403,11 +417,12 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
     the same recorded demonstrations (row "BC", act-only), the floors, then RP V1, RP V2 and PPO from the warm
     start (`--init-from`), the appendix-faithful RP V1 and PPO from scratch, the authors' chain of stages and
     the baselines. Every row carries `assumes` and `mean_training_success`. The figure and JSON are rewritten
-    after each row (`rows_pending` lists those still to train), so a stopped run keeps what it finished."""
+    after each row (`rows_pending` lists those still to train), so a stopped run keeps what it finished. `env`:
+    fetch-pick-and-place or fetch-slide (or the short task). They go to `results` (default `out`, default under
+    runs/); a committed file there is refused before any training unless `force`."""
     from jaxphase.driver import run_pretrain, run_training
 
-    if task not in TASKS:
-        raise ConfigError(f"--env {task!r}: allowed {', '.join(TASKS)}")
+    task = fetch_task(env)
     if scale not in SCALES:
         raise ConfigError(f"--scale {scale!r}: allowed {', '.join(SCALES)}")
     all_rows = methods(task)
@@ -419,16 +434,17 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
     if steps is not None and steps < least:
         raise ConfigError(f"--steps {steps}: allowed {least:,} or more (one PPO batch of {warm_cfg.ppo.batch_size:,} "
                           f"per stage of the authors' chain)")
-    out = Path(out or f"runs/reproduce-fetch-reward-{task}-{scale}")
-    results = Path(results) if results is not None else out
-    results.mkdir(parents=True, exist_ok=True)
-    out.mkdir(parents=True, exist_ok=True)
+    out, results = output_dirs("fetch-reward", scale, out, results, task)
+    stem = f"fetch-reward-{task}" + ("-smoke" if scale == "smoke" else "")  # the committed results' names
     demo_episodes = demo_episodes or (8 if scale == "smoke" else 512)
     eval_episodes = 4 if scale == "smoke" else 256
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if show_progress else (lambda msg: None)
     configs = {st.run: stage_config(task, st, scale, seeds, steps) for stages in rows.values() for st in stages}
     if not resume:
         refuse_existing_runs(out, [WARM_START, BC_ONLY] + list(configs))
+    refuse_overwrite([results / f"{stem}{ext}" for ext in (".json", ".png", ".md")], force)
+    results.mkdir(parents=True, exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     n_jobs = 2 + len(configs)  # the warm start, plain BC, then the rows' stages
     job = 2
@@ -468,7 +484,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
         """The figure and JSON of the rows done so far (after each row, so a stopped run keeps them)."""
         ordered = {**{m: methods_out[m] for m in rows if m in done}, WARM_ROW: bc_row, BC_ROW: plain_row}
         summary = {
-            "command": f"jaxphase reproduce fetch-reward --env {task} --scale {scale} --seeds {seeds}"
+            "command": f"jaxphase reproduce fetch-reward --env fetch-{task} --scale {scale} --seeds {seeds}"
                        + (f" --steps {steps_given}" if steps_given is not None else "")
                        + ("" if tuple(rows) == DEFAULT_ROWS else " --rows all" if len(rows) == len(all_rows)
                           else f" --rows {','.join(rows)}"),
@@ -485,7 +501,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
             "train_wall_s": round(sum(r["train_wall_s"] for r in ordered.values()), 1),
             "rows_pending": [m for m in rows if m not in done],
             "machine": f"{platform.machine()}, {jax.device_count()} {jax.devices()[0].platform} device(s), "
-                       f"{_cores()} cores, jax {jax.__version__}",
+                       f"{cpu_cores()} cores, jax {jax.__version__}",
             "definitions": {
                 "final_success": "mean per-step success (share of training steps with the object within 5 cm of the "
                                  "goal) over each seed's last 10% of PPO updates (the chain: of its last stage), then "
@@ -507,7 +523,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                 "seed_spread": "max - min of final_success over seeds",
                 "final_episode_success": "episode success (the object at the goal on an episode's last step) of each "
                                          "seed's last logged iteration, mean over seeds: that iteration's few "
-                                         "episodes only (HER+demos and SAIL: 2 or 4 per seed), so coarse and noisy",
+                                         "episodes only (HER + demos and SAIL: 2 or 4 per seed), so coarse and noisy",
                 "rp_v1_beats_by_more_than_the_seed_spread": "per other row: RP V1's worst seed above that row's best",
                 "peak_success": "the highest trailing mean (1/30 of the run) of per-step success, mean over seeds",
                 "wall_s": "this call's wall time (a --resume of finished runs only re-measures the floors)",
@@ -523,8 +539,7 @@ def reproduce_fetch_reward(task: str = "pick-and-place", scale: str = "cpu", see
                                         "same env and horizon",
             },
         }
-        stem = f"fetch-reward-{task}" + ("-smoke" if scale == "smoke" else "")
-        title = f"Fetch{'PickAndPlace' if task == 'pick-and-place' else 'Slide'} reward phasing, {scale} scale"
+        title = f"fetch-{task} reward phasing, {scale} scale"
         fig = figure(curves, demo["step_success"], results / f"{stem}.png", title, idle, flail,
                      bc=bc_row["final_success"], bc_only=plain_row["final_success"])
         path = results / f"{stem}.json"

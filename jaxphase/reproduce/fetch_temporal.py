@@ -2,14 +2,15 @@
 (it phases Fetch by reward only).
 
 Trains, the same seeds and env steps for every row, grouped by what they assume of the demonstrator: TP V1
-from scratch (`configs/fetch_<task>/temporal_cpu.yaml`: our default TP's options, the per-step noisy rule player
+from scratch (`configs/fetch-<task>/temporal_cpu.yaml`: our default TP's options, the per-step noisy rule player
 sharing control, BC toward the rule's action on every step: a queryable rule); PPO + BC (`ppo_bc_cpu.yaml`: the
 same imitation term with beta 1 from the first step, the row that isolates the curriculum); TP act-only
 (`temporal_act_only_cpu.yaml`: BC only on the demonstrator's own steps, toward the action it played: the paper's
 assumption); PPO from scratch on the sparse reward (`ppo_cpu.yaml`: none). All through the same driver as
 `jaxphase train` (logs, checkpoints, `--resume`). Then each seed's policy alone plays on the training protocol
 (actions sampled as in training, and the mean action), and the noisy demonstrator and the clean rule play on the
-same protocol. Writes `docs/results/fetch-temporal-<task>.json` (`--results` elsewhere; `-smoke` at smoke scale)
+same protocol. Writes `fetch-temporal-<task>.json` (`-smoke` at smoke scale; the committed ones are in docs/results)
+into `--results` (default `--out`, under runs/; a committed file is refused before training without `--force`)
 with, per row, `assumes`, `policy_step_success` (+ `_se`, per seed, with the mean action too),
 `seeds_at_beta_1`, `final_beta_per_seed`, `mean_training_success` (+ `_se`, per seed); `curriculum_effect`: TP
 V1 minus PPO + BC on both scores, with the standard error of the difference; at the top `demonstrator_return`
@@ -28,11 +29,11 @@ import numpy as np
 
 from jaxphase.config import ConfigError, load_config
 from jaxphase.logs import read_metrics
-from jaxphase.reproduce.fetch_reward import mean_training_success, policy_step_success, step_curves
-from jaxphase.reproduce.pyflags_temporal import Reproduction, _cores, assumes
+from jaxphase.reproduce.fetch_reward import fetch_task, mean_training_success, policy_step_success, step_curves
+from jaxphase.reproduce.outputs import output_dirs, refuse_overwrite
+from jaxphase.reproduce.pyflags_temporal import Reproduction, cpu_cores, assumes
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
-TASKS = ("pick-and-place", "slide")
 SCALES = ("cpu", "smoke")
 ROWS = {"TP V1": "temporal_cpu", "PPO + BC": "ppo_bc_cpu", "TP act-only": "temporal_act_only_cpu",
         "PPO": "ppo_cpu"}
@@ -48,20 +49,22 @@ def row_config(task: str, row: str, scale: str, seeds: int, steps: int | None):
     return load_config(CONFIGS / f"fetch-{task}" / f"{ROWS[row]}.yaml", overrides)
 
 
-def reproduce_fetch_temporal(task: str = "pick-and-place", scale: str = "cpu", seeds: int = 2,
+def reproduce_fetch_temporal(env: str = "fetch-pick-and-place", scale: str = "cpu", seeds: int = 2,
                              out: str | Path | None = None, results: str | Path | None = None, resume: bool = False,
                              eval_episodes: int | None = None, show_progress: bool = True,
-                             steps: int | None = None) -> Reproduction:
+                             steps: int | None = None, force: bool = False) -> Reproduction:
+    """The four rows on `env` (fetch-pick-and-place or fetch-slide, or the short task), then the JSON in
+    `results` (default `out`, default under runs/; a committed file there is refused unless `force`)."""
     from jaxphase.driver import run_training
     from jaxphase.evaluate import demonstrator_score, rule_score
 
-    if task not in TASKS:
-        raise ConfigError(f"--env {task!r}: allowed {', '.join(TASKS)}")
+    task = fetch_task(env)
     if scale not in SCALES:
         raise ConfigError(f"--scale {scale!r}: fetch-temporal allows {', '.join(SCALES)}")
     say = print if show_progress else (lambda *a, **k: None)
-    out = Path(out or f"runs/reproduce-fetch-temporal-{task}-{scale}")
-    results = Path(results) if results else out
+    out, results = output_dirs("fetch-temporal", scale, out, results, task)
+    path = results / (f"fetch-temporal-{task}" + ("-smoke" if scale == "smoke" else "") + ".json")
+    refuse_overwrite([path], force)
     episodes = eval_episodes or (4 if scale == "smoke" else 256)
     t0 = time.perf_counter()
     rows = {}
@@ -91,7 +94,7 @@ def reproduce_fetch_temporal(task: str = "pick-and-place", scale: str = "cpu", s
     demo, demo_se = demonstrator_score(cfg, 16 * episodes)
     rule, rule_se = rule_score(cfg, 16 * episodes)
     summary = {
-        "command": f"jaxphase reproduce fetch-temporal --env {task} --scale {scale} --seeds {seeds}"
+        "command": f"jaxphase reproduce fetch-temporal --env fetch-{task} --scale {scale} --seeds {seeds}"
                    + (f" --steps {steps}" if steps else ""),
         "env": f"fetch-{task}", "scale": scale, "seeds": seeds, "horizon": horizon,
         "demonstrator_return": demo, "demonstrator_return_se": demo_se,
@@ -99,7 +102,7 @@ def reproduce_fetch_temporal(task: str = "pick-and-place", scale: str = "cpu", s
         "rule_step_success_se": rule_se / horizon, "rows": rows,
         "curriculum_effect": curriculum_effect(rows["TP V1"], rows["PPO + BC"]),
         "wall_s": round(time.perf_counter() - t0, 1),
-        "machine": f"{_cores()} cores",
+        "machine": f"{cpu_cores()} cores",
         "definitions": {
             "demonstrator_return": "the noisy demonstrator's episode score (steps at the goal per episode, of the "
                                    "horizon) over 16 x eval episodes: the player TP mixes with",
@@ -114,7 +117,6 @@ def reproduce_fetch_temporal(task: str = "pick-and-place", scale: str = "cpu", s
         },
     }
     results.mkdir(parents=True, exist_ok=True)
-    path = results / (f"fetch-temporal-{task}" + ("-smoke" if scale == "smoke" else "") + ".json")
     path.write_text(json.dumps(summary, indent=1))
     return Reproduction(summary, None, path)
 

@@ -4,12 +4,13 @@ By default (CPU scale) it trains the rows of `CURRICULUM`, labelled by what they
 (`assumes`: act-only, queryable rule, none; the table groups them so), each TP row beside PPO with the same
 imitation term (`COMPARISON`); `--rows all` adds
 the paper's variants V2, V3, the authors'-code V1, V1 without IS, V1 with the fixed-step schedule and the
-baselines HER+demos and SAIL. Each row is a preset in configs/pyflags/, seeds as one vmap, through the same
+baselines HER + demos and SAIL. Each row is a preset in configs/pyflags/, seeds as one vmap, through the same
 driver as `jaxphase train`, so every run has its logs and checkpoints and `--resume` continues an interrupted
 reproduction. It measures the demonstrator and the clean rule player on the same protocol, each row's policy
 alone at the end and at points on the way (from its checkpoints), the training-time columns (the mean score
 over all training episodes, the share below the demonstrator, the steps until the policy alone reaches it),
-the issue's targets with their standard errors, and writes one figure and a JSON summary.
+the issue's targets with their standard errors, and writes one figure, a JSON summary and a Markdown table
+(under runs/ unless `--results` says otherwise: `jaxphase.reproduce.outputs`).
 The `demo` scale is `make run`'s: TP V1 against PPO, short, for a first look.
 """
 
@@ -31,9 +32,13 @@ from jaxphase import method_record
 from jaxphase.config import ConfigError, TrainConfig, load_config, load_preset
 from jaxphase.evaluate import demonstrator_score, game_score
 from jaxphase.logs import read_metrics
+from jaxphase.reproduce.outputs import output_dirs, refuse_overwrite
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "pyflags"
 
+HER_DEMOS = method_record.display("her_demos")  # the row of method her_demos: "HER + demos"
+# --rows spellings of earlier releases -> today's row names (one release, with a deprecation line)
+DEPRECATED_ROWS = {"HER+demos": HER_DEMOS}
 # method -> preset stem; the CPU scale adds "_cpu" (PPO at CPU scale: ppo_temporal_cpu.yaml).
 METHODS = {
     "TP V1": "temporal",
@@ -44,7 +49,7 @@ METHODS = {
     "TP no IS": "temporal_no_is",
     "TP fixed step": "temporal_fixed_step",
     "PPO": "ppo",
-    "HER+demos": "her_demos",
+    HER_DEMOS: "her_demos",
     "SAIL": "sail",
     "RND": "rnd",
     # What the curriculum adds (docs/results.md): rows by what they assume of the demonstrator; CPU presets only.
@@ -59,7 +64,7 @@ METHODS = {
     # Reward phasing on PyFlags, a cell the paper left empty: `--rows "RP V1,PPO"` (not a default row).
     "RP V1": "reward_temporal",
 }
-BASELINES = ("HER+demos", "SAIL", "RND")
+BASELINES = (HER_DEMOS, "SAIL", "RND")
 # What each row needs of the demonstrator: only its actions while it plays (and q: the paper's assumption),
 # a rule that labels any state the policy visits, or nothing.
 ACT_ONLY, QUERYABLE, NONE = "act-only", "queryable rule", "none"
@@ -85,7 +90,7 @@ SMOKE_OFFPOLICY = ["env.horizon=64", "offpolicy.hidden=[16, 16]", "offpolicy.num
                    "offpolicy.batch_size=32", "offpolicy.buffer_size=1024", "offpolicy.total_steps=384",
                    "run.chunk_iterations=3", "run.checkpoint_every=2"]
 SMOKE_PRETRAIN = ["reward.demo_episodes=2", "pretrain.bc_steps=4", "pretrain.value_steps=4", "pretrain.batch_size=32"]
-SMOKE_DEMOS = {"HER+demos": ["her.demo_episodes=2", "her.demo_batch_size=8"],
+SMOKE_DEMOS = {HER_DEMOS: ["her.demo_episodes=2", "her.demo_batch_size=8"],
                "SAIL": ["sail.demo_episodes=2", "sail.demo_buffer_size=128", "sail.teacher_batch_size=8",
                         "sail.disc_hidden=[8]", "sail.disc_steps=1"]}
 # demo (`make run`): the CPU presets, shorter; a few minutes on 2 cores, compilation included.
@@ -376,7 +381,7 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, bi
               ("Figure A.2: variants", ["TP V1", "TP V2", "TP V3", "PPO"]),
               ("Figure A.3: ablations", ["TP V1", "TP V1 appendix", "TP V1 authors", "TP no IS", "TP fixed step",
                                          "PPO"]),
-              ("baselines", ["TP V1", "HER+demos", "SAIL", "RND", "PPO"])]
+              ("baselines", ["TP V1", HER_DEMOS, "SAIL", "RND", "PPO"])]
     # a panel is drawn when a row of its own is present (not only rows that other panels show too)
     shared = {"TP V1", "PPO", "TP V1 appendix", "RND"}
     panels = [(name, ms) for name, ms in panels if any(m in curves for m in ms if m not in shared)
@@ -384,7 +389,7 @@ def figure(curves: dict[str, list[dict]], demo: float, out: Path, title: str, bi
     panels = panels or [("Figure A.2: variants", ["TP V1", "PPO"])]
     fig, axes = plt.subplots(2, len(panels), figsize=(max(5.5 * len(panels), 9), 7.5), sharex=True, squeeze=False)
     colours = {"TP V1": "C0", "TP V2": "C1", "TP V3": "C2", "TP no IS": "C3", "TP fixed step": "C4", "PPO": "C7",
-               "TP V1 appendix": "C5", "TP V1 authors": "C6", "HER+demos": "C8", "SAIL": "C9", "RND": "darkgoldenrod",
+               "TP V1 appendix": "C5", "TP V1 authors": "C6", HER_DEMOS: "C8", "SAIL": "C9", "RND": "darkgoldenrod",
                "TP act-only": "C1", "BC then PPO": "C2", "PPO + BC": "C3", "DAgger": "C4", "TP V1 anneal": "C0",
                "PPO + BC anneal": "C3", "TP V1 filtered BC": "C2", "PPO + filtered BC": "C1"}
     styles = {"TP V1 anneal": "-", "PPO + BC anneal": "-", "TP V1 filtered BC": "--", "PPO + filtered BC": "--"}
@@ -441,10 +446,11 @@ class Reproduction:
 def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Path | None = None,
                                results: str | Path | None = None, resume: bool = False,
                                eval_episodes: int | None = None, show_progress: bool = True,
-                               rows: tuple[str, ...] | None = None) -> Reproduction:
+                               rows: tuple[str, ...] | None = None, force: bool = False) -> Reproduction:
     """The scale's default rows (or those named in `rows`; ("all",) for every method of the scale) one after
     the other in this process, measured against the demonstrator and the clean rule on the same protocol,
-    then the figure and the JSON."""
+    then the figure, the JSON and the table (in `results`, default `out`, default under runs/; a committed
+    file there is refused before any training unless `force`)."""
     from jaxphase.driver import run_training
     from jaxphase.evaluate import rule_score
 
@@ -461,8 +467,8 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
         raise ConfigError(f"--rows {unknown[0]!r}: allowed at --scale {scale}: {', '.join(SCALE_METHODS[scale])}, "
                           f"or all")
     chosen = rows if rows is not None else DEFAULT_ROWS[scale]
-    out = Path(out or f"runs/reproduce-pyflags-temporal-{scale}")
-    results = Path(results) if results is not None else out
+    out, results = output_dirs("pyflags-temporal", scale, out, results)
+    stem = "pyflags-temporal" if scale in ("cpu", "paper") else f"pyflags-temporal-{scale}"
     eval_episodes = eval_episodes or {"smoke": 16, "demo": 64}.get(scale, 256)
     point_episodes = {"smoke": 4, "demo": 16}.get(scale, 64)
     points = 3 if scale == "smoke" else 8
@@ -471,6 +477,7 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
     configs = {m: method_config(m, scale, seeds) for m in SCALE_METHODS[scale] if m in chosen}
     if not resume:  # fail now, not after an hour of training the methods before it
         refuse_existing_runs(out, [METHODS[m] for m in configs])
+    refuse_overwrite([results / f"{stem}{ext}" for ext in (".json", ".png", ".md")], force)
     results.mkdir(parents=True, exist_ok=True)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -539,11 +546,10 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
         "methods": methods,
         "wall_s": round(time.perf_counter() - start, 1),
         "machine": f"{platform.machine()}, {jax.device_count()} {jax.devices()[0].platform} device(s), "
-                   f"{_cores()} cores, jax {jax.__version__}",
+                   f"{cpu_cores()} cores, jax {jax.__version__}",
         "definitions": DEFINITIONS,
     }
     summary["targets"] = targets(summary)
-    stem = "pyflags-temporal" if scale in ("cpu", "paper") else f"pyflags-temporal-{scale}"
     fig = figure(curves, demo_mean, results / f"{stem}.png",
                  f"PyFlags temporal phasing, {scale} scale, horizon {protocol.env.horizon}", rule=rule_mean)
     path = results / f"{stem}.json"
@@ -663,7 +669,7 @@ def _nanmean(values) -> float:
     return float(np.nanmean(v)) if np.any(~np.isnan(v)) else math.nan
 
 
-def _cores() -> int:
+def cpu_cores() -> int:
     import os
 
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1

@@ -41,7 +41,7 @@ def check_init_from(src, dst) -> str | None:
 
 
 RECORD = register(MethodRecord(
-    name="reward", build=build, section="reward", needs_demonstrator=True, saves_demonstrations=True,
+    name="reward", display="RP", build=build, section="reward", needs_demonstrator=True, saves_demonstrations=True,
     phased=True, carried_schedule=("disc_params", "disc_opt_state"), check=check, check_init_from=check_init_from,
     assumes=assumes,
     sweepable=("reward.alpha", "reward.late_beta", "reward.late_alpha", "reward.late_learning_rate",

@@ -12,6 +12,6 @@ def build(cfg, raw_env, policy_fn, spec, demonstrations=None, demonstrator=None)
 
 
 RECORD = register(MethodRecord(
-    name="rnd", build=build, section="rnd", intrinsic_value=True,
+    name="rnd", display="RND", build=build, section="rnd", intrinsic_value=True,
     sweepable=("rnd.learning_rate", "rnd.update_proportion", "rnd.ext_coef", "rnd.int_coef", "rnd.gamma_int",
                "rnd.obs_clip")))

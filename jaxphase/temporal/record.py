@@ -21,7 +21,7 @@ def assumes(cfg) -> str:
 
 
 RECORD = register(MethodRecord(
-    name="temporal", build=build, section="temporal", needs_demonstrator=True, phased=True,
+    name="temporal", display="TP", build=build, section="temporal", needs_demonstrator=True, phased=True,
     reports_demonstrator=True, assumes=assumes,
     sweepable=("temporal.demo_noise", "temporal.beta_init", "temporal.alpha", "temporal.threshold",
                "temporal.w_r_init", "temporal.w_r_min", "temporal.w_r_max", "temporal.imitation_coef",
