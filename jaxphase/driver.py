@@ -15,7 +15,7 @@ import numpy as np
 import yaml
 
 from envs.contract import episode_metrics_of
-from jaxphase.checkpoint import Checkpoints
+from jaxphase.checkpoint import CheckpointFormatError, Checkpoints
 from jaxphase import method_record
 from jaxphase.config import ConfigError, TrainConfig, config_from_dict, config_to_dict
 from jaxphase.logs import RunLog, read_metrics
@@ -94,7 +94,15 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
 
     done_chunks, restored, wall_before = 0, None, 0.0
     if resume:
-        restored = ckpts.restore_latest(state, warn=say)
+        try:
+            # its notes (a damaged checkpoint skipped, a migrated format) print as "resumed from" does, --quiet too
+            restored = ckpts.restore_latest(state, warn=(lambda msg: print(msg, file=sys.stderr)) if primary
+                                            else (lambda msg: None))
+        except CheckpointFormatError as err:  # a structure that differs: one line, no fall back (exit 2)
+            ckpts.close()
+            if log is not None:
+                log.close()
+            raise CheckpointFormatError(f"--resume: {err}") from None
         if restored is not None:
             done_chunks, host_state = restored
             state = sharding.put(host_state, state_sharding)

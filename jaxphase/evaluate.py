@@ -90,10 +90,14 @@ def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | Non
         cfg = config_from_dict(yaml.safe_load(cfg_path.read_text()))
     except ConfigError as err:
         raise EvalError(f"{cfg_path}: {err}") from None
+    from jaxphase.checkpoint import CheckpointFormatError
     from jaxphase.runs import make_trainer, restore_latest, run_demonstrations
 
     trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, run))
-    restored = restore_latest(run, cfg, trainer)
+    try:
+        restored = restore_latest(run, cfg, trainer)
+    except CheckpointFormatError as err:  # its structure differs from what its config builds now: one line
+        raise EvalError(str(err)) from None
     if restored is None:
         raise EvalError(f"{run}: no checkpoint to evaluate")
     step, state = restored

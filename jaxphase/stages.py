@@ -27,6 +27,7 @@ CARRIED = ("params", "opt_state", "obs_stats", "env_state", "episodes", "rng")
 
 def load_run(run: str | Path) -> tuple[TrainConfig, Any, int]:
     """(config, batched train state, checkpoint step) of a run directory's newest valid checkpoint."""
+    from jaxphase.checkpoint import CheckpointFormatError
     from jaxphase.onpolicy.train import make_train
     from jaxphase.runs import restore_latest, run_demonstrations
 
@@ -40,7 +41,10 @@ def load_run(run: str | Path) -> tuple[TrainConfig, Any, int]:
     except ConfigError as err:
         raise ConfigError(f"--init-from {cfg_path}: {err}") from None
     trainer = make_train(cfg, demonstrations=run_demonstrations(cfg, run))
-    restored = restore_latest(run, cfg, trainer)
+    try:
+        restored = restore_latest(run, cfg, trainer)
+    except CheckpointFormatError as err:  # its structure differs from what its config builds now: one line
+        raise CheckpointFormatError(f"--init-from {str(run)!r}: {err}") from None
     if restored is None:
         raise ConfigError(f"--init-from {str(run)!r}: no checkpoint in {run / 'checkpoints'}")
     step, state = restored
