@@ -150,6 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override a config key for every point (repeatable)")
     sw.add_argument("--out", default=None, help="directory for config.yaml, sweep.csv, sweep.png, sweep.json "
                                                 "(default runs/sweep-<preset name>)")
+    sw.add_argument("--resume", action="store_true", help="continue the sweep in --out from its newest checkpoint "
+                                                          "(the same config, --set, --seeds and --grid)")
     sw.add_argument("--quiet", action="store_true", help="no progress output")
 
     ev = sub.add_parser("eval", help="play episodes with a trained policy and print the score")
@@ -547,7 +549,7 @@ def _sweep(args: argparse.Namespace) -> int:
         grid = parse_grid(args.grid)
         cfg = load_config(args.config, args.overrides)
         out = Path(args.out or Path("runs") / ("sweep-" + Path(args.config).stem))
-        result = run_sweep(cfg, grid, out, seeds=args.seeds, show_progress=not args.quiet)
+        result = run_sweep(cfg, grid, out, seeds=args.seeds, show_progress=not args.quiet, resume=args.resume)
     except ConfigError as err:
         return _fail(str(err))
     print(f"swept {len(result.points)} point(s) x {args.seeds or cfg.run.seeds} seed(s) in {out} "

@@ -12,6 +12,12 @@ Only float keys that the loop reads as numbers can vary inside jit (`sweepable_t
 `temporal.reward_scale`) or act before the program (the demonstrations' settings, seeds) are refused with a
 one-line message (`ConfigError`, exit code 2 from the CLI), as is a key whose value the loop turns into
 Python control flow after all (caught while tracing, naming the key).
+
+A sweep resumes as `jaxphase train --resume` does (`run_sweep(..., resume=True)`, `jaxphase sweep --resume`):
+the whole (points, seeds) state is checkpointed every `run.checkpoint_every` chunks (`jaxphase.checkpoint`),
+after that chunk's sweep.csv rows are on disk; a resumed sweep checks that config.yaml and grid.json match the
+command, restores the newest checkpoint (its RNG keys included), drops the CSV rows past it and goes on, so its
+rows and figures equal an unkilled sweep's except wall time (tests/test_sweep_resume.py).
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ import dataclasses
 import itertools
 import json
 import math
+import os
 import sys
 import time
 import typing
@@ -34,7 +41,7 @@ import yaml
 
 from envs.contract import episode_metrics_of
 from jaxphase import method_record
-from jaxphase.runs import seed_keys
+from jaxphase.runs import run_demonstrations, seed_keys
 from jaxphase.config import ConfigError, TrainConfig, config_from_dict, config_to_dict
 
 # The keys of PPO's loop that can vary inside one program, for every on-policy method; each method's record adds
@@ -298,21 +305,144 @@ def _latest_finished(values: np.ndarray, episodes: np.ndarray) -> float:
     return float(values[rows[-1]]) if len(rows) else math.nan
 
 
+GRID_FILE = "grid.json"  # the grid a sweep in --out was started with, written before its first chunk (--resume)
+_FIXED = ("point", "seed", "iteration", "env_steps", "wall_s")  # sweep.csv's columns that are not metrics
+
+
+def _resume_identity(cfg: TrainConfig) -> dict:
+    """What must match for a sweep to resume, as a nested dict: everything but how many checkpoints it keeps,
+    how often it writes them and the device count (a sweep runs on one device)."""
+    return config_to_dict(dataclasses.replace(cfg, run=dataclasses.replace(
+        cfg.run, devices=0, keep_checkpoints=1, checkpoint_every=1)))
+
+
+def _first_difference(a: Mapping, b: Mapping, prefix: str = "") -> tuple[str, Any, Any] | None:
+    """(dotted key, a's value, b's value) of the first key where two nested dicts differ, or None."""
+    missing = "<absent>"
+    for key in list(a) + [k for k in b if k not in a]:
+        x, y = a.get(key, missing), b.get(key, missing)
+        if isinstance(x, Mapping) and isinstance(y, Mapping):
+            found = _first_difference(x, y, f"{prefix}{key}.")
+            if found:
+                return found
+        elif x != y:
+            return f"{prefix}{key}", x, y
+    return None
+
+
+def _grid_text(grid: Mapping[str, Sequence[float]]) -> str:
+    return " ".join(f"--grid {k}={','.join(_text(v) for v in vs)}" for k, vs in grid.items())
+
+
+def _holds_sweep(out: Path) -> list[str]:
+    """The files in `out` that a started sweep (or run) leaves there."""
+    found = [name for name in ("sweep.csv", GRID_FILE) if (out / name).exists()]
+    if (out / "checkpoints").is_dir() and any((out / "checkpoints").iterdir()):
+        found.append("checkpoints/")
+    return found
+
+
+def check_resumable(out: Path, base: TrainConfig, grid_spec: Mapping[str, Sequence[float]]) -> None:
+    """Refuse `--resume` in one line when `out` holds no sweep, or one of another config or grid."""
+    missing = [name for name in ("config.yaml", GRID_FILE) if not (out / name).is_file()]
+    if missing:
+        raise ConfigError(f"--resume: {out} holds no sweep to resume (no {' or '.join(missing)}); run without "
+                          f"--resume to start one")
+    stored_path = out / "config.yaml"
+    try:
+        stored = config_from_dict(yaml.safe_load(stored_path.read_text()))
+    except ConfigError as err:
+        raise ConfigError(f"--resume: {stored_path}: {err}") from None
+    diff = _first_difference(_resume_identity(stored), _resume_identity(base))
+    if diff:
+        key, was, now = diff
+        raise ConfigError(f"--resume: the config differs from the one in {stored_path} at {key} (stored {was!r}, "
+                          f"given {now!r}); resume with the same config, --set and --seeds")
+    try:
+        recorded = json.loads((out / GRID_FILE).read_text())["grid"]
+        recorded = {str(k): [float(v) for v in vs] for k, vs in recorded.items()}
+    except (ValueError, KeyError, TypeError, AttributeError) as err:
+        raise ConfigError(f"--resume: {out / GRID_FILE} is not a sweep's grid record ({type(err).__name__})") from None
+    given = {k: [float(v) for v in vs] for k, vs in grid_spec.items()}
+    if list(recorded.items()) != list(given.items()):
+        raise ConfigError(f"--resume: the grid differs from the one in {out / GRID_FILE} (stored "
+                          f"{_grid_text(recorded)}, given {_grid_text(given)}); resume with the same --grid, in the "
+                          f"same order")
+
+
+def _keep_rows(path: Path, grid: Grid, seeds: int, iterations: int) -> tuple[list[str], dict[str, np.ndarray], float]:
+    """Cut sweep.csv back to its rows up to `iterations` (those of the checkpoint a sweep resumes from; rows
+    written after it are trained again). Returns the header, the kept metrics as (points, seeds, iterations)
+    arrays and the kept rows' wall_s (the training time so far)."""
+    expected = iterations * len(grid.points) * seeds
+    try:
+        with path.open(newline="") as f:
+            reader = csv.DictReader(f)
+            columns = list(reader.fieldnames or [])
+            rows = list(itertools.islice(reader, expected))  # rows are written chunk by chunk, flushed before
+            # the chunk's checkpoint: the rows up to it are the file's first ones, whole
+    except FileNotFoundError:
+        rows, columns = [], []
+    def whole(row: dict) -> bool:
+        if None in row or None in row.values():  # cut short, or run on
+            return False
+        try:
+            return int(row["iteration"]) <= iterations
+        except (KeyError, ValueError):
+            return False
+
+    complete = [r for r in rows if whole(r)]
+    if len(complete) != expected:
+        raise ConfigError(f"--resume: {path} holds {len(complete)} whole rows up to iteration {iterations} (the "
+                          f"newest checkpoint's), not the {expected} written before it (points x seeds x "
+                          f"iterations); start the sweep again in another --out")
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(complete)
+    tmp.replace(path)
+    names = [c for c in columns if c not in _FIXED and c not in grid.keys]
+    kept = {k: np.full((len(grid.points), seeds, iterations), np.nan) for k in names}
+    for r in complete:
+        p, s, i = int(r["point"]), int(r["seed"]), int(r["iteration"]) - 1
+        for k in names:
+            kept[k][p, s, i] = float(r[k]) if r[k] != "" else math.nan
+    wall = max((float(r["wall_s"]) for r in complete if r.get("wall_s")), default=0.0)
+    return columns, kept, wall
+
+
+def _earlier_sps(out: Path) -> float:
+    """The steps/s that a finished sweep's sweep.json recorded (a resume with no chunk left to train)."""
+    try:
+        return float(json.loads((out / "sweep.json").read_text())["sps"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return math.nan
+
+
 def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: str | Path, seeds: int | None = None,
-              show_progress: bool = True) -> SweepResult:
+              show_progress: bool = True, resume: bool = False) -> SweepResult:
     """Train every point of the grid x `seeds` (default run.seeds) as one program into `out`: config.yaml (the
-    preset with --set, without the grid), sweep.json (the grid and the final figures), sweep.csv (a row per
-    point, seed and iteration) and sweep.png (a curve per point, mean over seeds with the min..max band)."""
+    preset with --set, without the grid), grid.json (the grid), sweep.csv (a row per point, seed and iteration,
+    appended chunk by chunk), checkpoints/ (the whole sweep's state, every run.checkpoint_every chunks),
+    sweep.json (the grid and the final figures) and sweep.png (a curve per point, mean over seeds with the
+    min..max band). `resume`: continue the sweep in `out` from its newest checkpoint (as `jaxphase train
+    --resume`: the same config and grid, the rows past the checkpoint dropped); its metrics equal an unkilled
+    sweep's, wall time apart."""
+    from jaxphase.checkpoint import Checkpoints
     from jaxphase.driver import ProgressBar
 
     seeds = seeds or base.run.seeds
     base = dataclasses.replace(base, run=dataclasses.replace(base.run, seeds=seeds))  # as config.yaml records it
     grid = make_grid(base, grid_spec)
     out = Path(out)
-    if (out / "sweep.csv").exists():
-        raise ConfigError(f"--out {out} already holds a sweep (sweep.csv); choose another --out")
+    if resume:
+        check_resumable(out, base, grid_spec)
+    elif found := _holds_sweep(out):
+        raise ConfigError(f"--out {out} already holds a sweep or run ({', '.join(found)}): add --resume to continue "
+                          f"it, or choose another --out")
     say = (lambda msg: print(msg, file=sys.stderr)) if show_progress else (lambda msg: None)
-    sweep = make_sweep(grid)
+    sweep = make_sweep(grid, run_demonstrations(base, out) if resume else None)
     cfg = sweep.base
     n_points = len(grid.points)
     values = jnp.asarray(grid.values)
@@ -323,22 +453,48 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
     compile_s = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.yaml").write_text(yaml.safe_dump(config_to_dict(base), sort_keys=False))
-    state = init(values, keys)
+    (out / GRID_FILE).write_text(json.dumps({"grid": {k: [float(v) for v in vs] for k, vs in grid_spec.items()},
+                                             "seeds": seeds}, indent=1))
+    if method_record.get(cfg.method).saves_demonstrations and sweep.demonstrations is not None \
+            and not (out / "demonstrations.npz").exists():
+        from jaxphase.reward.demonstrations import save
+
+        save(sweep.demonstrations, out / "demonstrations.npz")  # what every point's discriminator trains against
     per_chunk = cfg.run.chunk_iterations
     n_chunks = -(-cfg.iterations // per_chunk)
     batch = cfg.steps_per_iteration
-    bar = ProgressBar(n_chunks * per_chunk * batch * n_points * seeds, 0, show_progress, desc="sweep")
+    path = out / "sweep.csv"
+    ckpts = Checkpoints(out / "checkpoints", keep=cfg.run.keep_checkpoints)
+    done, kept, columns, wall_before = 0, {}, None, 0.0
+    try:
+        try:
+            restored = ckpts.restore_latest(jax.eval_shape(sweep.init, values, keys), warn=say) if resume else None
+        except ConfigError as err:  # a checkpoint of another state's structure (jaxphase.checkpoint): one line
+            raise ConfigError(f"--resume: {err}") from None
+        if restored is not None:
+            done, state = restored
+            state = jax.device_put(state)
+            columns, kept, wall_before = _keep_rows(path, grid, seeds, done * per_chunk)
+            print(f"resumed from checkpoint {done} ({done * per_chunk} iterations)", file=sys.stderr)
+        else:
+            state = init(values, keys)
+    except BaseException:
+        ckpts.close()
+        raise
+    bar = ProgressBar(n_chunks * per_chunk * batch * n_points * seeds, done * per_chunk * batch * n_points * seeds,
+                      show_progress, desc="sweep")
     summary_key = sweep.headline
     history: dict[str, list[np.ndarray]] = {}
-    columns = None
     start = time.perf_counter()
     times = []
     diverged: dict[tuple[int, int], int] = {}
-    path = out / "sweep.csv"
-    with path.open("w", newline="") as f:
-        writer = None
-        try:
-            for c in range(n_chunks):
+    if "loss" in kept:  # the kept rows' diverged runs, as the killed sweep found them
+        for p, s in zip(*np.nonzero((~np.isfinite(kept["loss"])).any(axis=-1))):
+            diverged[(int(p), int(s))] = int(np.argmax(~np.isfinite(kept["loss"][p, s]))) + 1
+    try:
+        with path.open("a" if columns else "w", newline="") as f:
+            writer = None if columns is None else csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+            for c in range(done, n_chunks):
                 t0 = time.perf_counter()
                 state, metrics = chunk(values, state, sweep.shared)
                 metrics = jax.device_get(metrics)
@@ -354,7 +510,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
                         diverged[(int(p), int(s))] = c * per_chunk + int(np.argmax(bad[p, s])) + 1
                         say(f"point {p} ({grid.label(p)}) seed {s}: the loss is not finite from iteration "
                             f"{diverged[(int(p), int(s))]}; the other points go on")
-                wall = round(time.perf_counter() - start, 3)
+                wall = round(wall_before + time.perf_counter() - start, 3)
                 for j in range(per_chunk):
                     it = c * per_chunk + j + 1
                     for p in range(n_points):
@@ -364,16 +520,21 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
                             writer.writerow({**fixed, "seed": s, "iteration": it, "env_steps": it * batch,
                                              "wall_s": wall, **row})
                 f.flush()
+                if (c + 1) % cfg.run.checkpoint_every == 0 or c + 1 == n_chunks:
+                    os.fsync(f.fileno())  # the chunk's rows are on disk before the checkpoint that says so
+                    ckpts.save(c + 1, state)
                 for k, v in metrics.items():
                     history.setdefault(k, []).append(np.asarray(v))
                 sps = per_chunk * batch * n_points * seeds / dt
                 bar.update(per_chunk * batch * n_points * seeds, sps, _nanmean(metrics[summary_key][..., -1]),
                            _nanmean(metrics["episode_return"][..., -1]),
                            _nanmean(metrics["beta"][..., -1]) if "beta" in metrics else None)
-        finally:
-            bar.close()
+    finally:
+        bar.close()
+        ckpts.close()
 
-    full = {k: np.concatenate(v, axis=-1) for k, v in history.items()}  # (P, S, iterations)
+    nothing = np.full((n_points, seeds, done * per_chunk), np.nan)
+    full = {k: np.concatenate([kept.get(k, nothing), *v], axis=-1) for k, v in history.items()} if history else kept
     steps = (np.arange(full["loss"].shape[-1]) + 1) * batch
     from jaxphase.plots import sweep_curves
 
@@ -387,7 +548,7 @@ def run_sweep(base: TrainConfig, grid_spec: Mapping[str, Sequence[float]], out: 
         points.append({"point": p, **dict(zip(grid.keys, grid.points[p])),
                        **{f"final_{k.removeprefix('episode_')}": _nanmean(v) for k, v in per_seed.items()},
                        "per_seed": per_seed})
-    sps = float(np.median([per_chunk * batch * n_points * seeds / t for t in times])) if times else math.nan
+    sps = float(np.median([per_chunk * batch * n_points * seeds / t for t in times])) if times else _earlier_sps(out)
     result = SweepResult(out, path, plot, points, sps, compile_s,
                          [{"point": p, "seed": s, "iteration": i} for (p, s), i in sorted(diverged.items())])
     (out / "sweep.json").write_text(json.dumps({
