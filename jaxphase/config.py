@@ -16,7 +16,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import yaml
 
-from envs.pyflags.config import PyFlagsConfig
+from envs.pyflags.config import PyFlagsConfig, load_map
 from jaxphase import method_record
 
 _GAME = PyFlagsConfig()  # the game's defaults are defined once, there
@@ -870,6 +870,28 @@ class TrainConfig:
         return max(1, total // self.steps_per_iteration)
 
 
+def _shown(text: str) -> str:
+    """A key as typed, or its repr when it holds a newline or another unprintable character (one line)."""
+    return text if text.isprintable() else repr(text)
+
+
+# The trainer computes in float32 and counts in int32: a number past their range is inf there, or overflows.
+FLOAT32_MAX = 3.4028234663852886e38
+_FLOAT32_RANGE = "finite, |x| <= 3.4e38 (float32)"
+INT_BITS = {"total_steps": 62}  # Python-side counts; every other integer reaches the trainer as an int32
+
+
+def _size_problem(key: str, value: Any) -> str:
+    """"" if every number in `value` fits the trainer's float32 / int32 (total_steps: 63-bit), else what fits."""
+    for x in value if isinstance(value, tuple) else (value,):
+        if isinstance(x, float) and not (math.isfinite(x) and abs(x) <= FLOAT32_MAX):
+            return _FLOAT32_RANGE
+        bits = INT_BITS.get(key.rsplit(".", 1)[-1], 31)
+        if isinstance(x, int) and not isinstance(x, bool) and not -2**bits <= x < 2**bits:
+            return f"in [-2**{bits}, 2**{bits}) ({'int32' if bits == 31 else f'{bits + 1}-bit'})"
+    return ""
+
+
 def _coerce(key: str, value: Any, hint: Any) -> Any:
     """Check `value` against the field's type hint; ints are accepted for floats, lists for tuples."""
     origin = typing.get_origin(hint)
@@ -894,6 +916,8 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{key}: expected a number, got {value!r}")
+        if isinstance(value, int) and abs(value) > FLOAT32_MAX:  # float() of a huge integer overflows
+            raise ConfigError(f"{key}={value} is out of range: allowed a number, {_FLOAT32_RANGE}")
         return float(value)
     if hint is str:
         if not isinstance(value, str):
@@ -909,10 +933,10 @@ def _build(cls: type, raw: Any, prefix: str) -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     if cls is EnvConfig:
         raw = _env_section(raw, prefix, fields)
-    unknown = sorted(set(raw) - set(fields))
+    unknown = sorted(set(raw) - set(fields), key=str)  # YAML keys may be numbers, null or booleans too
     if unknown:
         where = f"{prefix}." if prefix else ""
-        raise ConfigError(f"unknown key {where}{unknown[0]}; allowed keys: {', '.join(fields)}")
+        raise ConfigError(f"unknown key {_shown(f'{where}{unknown[0]}')}; allowed keys: {', '.join(fields)}")
     values = {}
     for name, value in raw.items():
         key = f"{prefix}.{name}" if prefix else name
@@ -922,8 +946,10 @@ def _build(cls: type, raw: Any, prefix: str) -> Any:
             continue
         value = _coerce(key, value, hint)
         rule = cls.RULES.get(name)
-        if rule is not None and not rule[0](value):
-            raise ConfigError(f"{key}={value!r} is out of range: allowed {rule[1]}")
+        size = _size_problem(key, value)
+        if size or (rule is not None and not rule[0](value)):
+            allowed = ", ".join(str(a) for a in (rule[1] if rule is not None else "a number", size) if str(a))
+            raise ConfigError(f"{key}={value!r} is out of range: allowed {allowed}")
         values[name] = value
     return cls(**values)
 
@@ -943,27 +969,49 @@ def _env_section(raw: Mapping[str, Any], prefix: str, fields: Mapping[str, Any])
         return raw
     kwargs = raw.pop("kwargs", None) or {}
     if isinstance(kwargs, (list, tuple)):  # the stored form: [[key, value], ...]
-        kwargs = {k: v for k, v in kwargs}
+        try:
+            kwargs = dict(kwargs)
+        except (TypeError, ValueError):  # not pairs, or an unhashable key
+            raise ConfigError(f"{prefix}.kwargs: expected a mapping of keyword arguments, got {kwargs!r}") from None
     if not isinstance(kwargs, Mapping):
         raise ConfigError(f"{prefix}.kwargs: expected a mapping of keyword arguments, got {kwargs!r}")
     kwargs = {**kwargs, **{k: raw.pop(k) for k in list(raw) if k not in fields}}
-    raw["kwargs"] = tuple((str(k), _freeze(v)) for k, v in sorted(kwargs.items()))
+    named = next((k for k in kwargs if not isinstance(k, str)), None)
+    if named is not None:
+        raise ConfigError(f"{prefix}.kwargs: keyword names are strings, got {named!r}")
+    try:
+        raw["kwargs"] = tuple((k, _freeze(v)) for k, v in sorted(kwargs.items()))
+    except RecursionError:
+        raise ConfigError(f"{prefix}.kwargs: a value contains itself (a YAML alias inside its own anchor)") from None
     raw.setdefault("name", raw[sources[0]] if sources[0] == "entry_point" else f"{sources[0]}:{raw[sources[0]]}")
     return raw
 
 
+class _Pairs(tuple):
+    """A mapping frozen to its sorted (key, value) pairs: never equal to a frozen list (a plain tuple)."""
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, _Pairs) and tuple.__eq__(self, other)
+
+    def __ne__(self, other: object) -> bool:
+        return not self == other
+
+    def __hash__(self) -> int:
+        return hash((_Pairs, tuple(self)))
+
+
 def _freeze(value: Any) -> Any:
     """A YAML value made hashable (lists -> tuples, mappings -> sorted pairs), so that a config stays hashable."""
-    if isinstance(value, Mapping):
-        return ("__mapping__",) + tuple((k, _freeze(v)) for k, v in sorted(value.items()))
+    if isinstance(value, Mapping):  # keys sorted by their text: YAML keys may mix strings, numbers and null
+        return _Pairs((k, _freeze(v)) for k, v in sorted(value.items(), key=lambda kv: (str(kv[0]), repr(kv[0]))))
     if isinstance(value, (list, tuple)):
         return tuple(_freeze(v) for v in value)
     return value
 
 
 def _thaw(value: Any) -> Any:
-    if isinstance(value, tuple) and value[:1] == ("__mapping__",):
-        return {k: _thaw(v) for k, v in value[1:]}
+    if isinstance(value, _Pairs):
+        return {k: _thaw(v) for k, v in value}
     if isinstance(value, tuple):
         return [_thaw(v) for v in value]
     return value
@@ -1028,6 +1076,13 @@ def _check_cross(cfg: TrainConfig) -> TrainConfig:
         _check_offpolicy(cfg)
     if cfg.env.map_file != "default" and not Path(cfg.env.map_file).is_file():
         raise ConfigError(f"env.map_file={cfg.env.map_file!r}: no such file (or use 'default')")
+    if cfg.env.map_file != "default" and not cfg.env.source and not cfg.env.name.startswith("fetch-"):
+        try:  # read now, not when the env is built inside the run
+            load_map(cfg.env.map_file)
+        except (ValueError, TypeError, KeyError, IndexError, OverflowError) as err:
+            text = " ".join(str(err).split())
+            raise ConfigError(f"env.{text}" if text.startswith("map_file=") else
+                              f"env.map_file={cfg.env.map_file!r}: not a PyFlags map ({text})") from None
     return cfg
 
 
@@ -1060,7 +1115,7 @@ def _set_path(tree: dict, dotted: str, value: Any) -> None:
     for part in parts[:-1]:
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
-            raise ConfigError(f"--set {dotted}: {part} is not a section")
+            raise ConfigError(f"--set {_shown(dotted)}: {_shown(part)} is not a section")
     node[parts[-1]] = value
 
 
@@ -1075,6 +1130,8 @@ def parse_override(text: str) -> tuple[str, Any]:
         value = yaml.safe_load(raw)
     except yaml.YAMLError:
         value = raw
+    except RecursionError:
+        raise ConfigError(f"--set {_shown(key)}: the value nests too deeply") from None
     if isinstance(value, str):
         try:  # YAML reads 1e-4 as a string; numbers are what people mean
             value = float(value) if any(c in value for c in ".eE") else int(value)
@@ -1086,7 +1143,11 @@ def parse_override(text: str) -> tuple[str, Any]:
 def config_from_dict(raw: Mapping[str, Any], overrides: Sequence[str] = ()) -> TrainConfig:
     if isinstance(raw, Mapping) and "base" in raw:
         raise ConfigError(f"base={raw['base']!r}: only a preset file names a base (load_config reads the chain)")
-    tree = _to_plain(raw)
+    try:
+        tree = _to_plain(raw)
+    except RecursionError:
+        where = next((k for k, v in raw.items() if _contains_itself(v)), "config")
+        raise ConfigError(f"{_shown(str(where))}: contains itself (a YAML alias inside its own anchor)") from None
     for text in overrides:
         key, value = parse_override(text)
         _set_path(tree, key, value)
@@ -1102,7 +1163,7 @@ def import_plugins(modules: Any) -> None:
     for name in modules:
         try:
             importlib.import_module(str(name))
-        except ImportError as err:
+        except (ImportError, ValueError, TypeError) as err:  # ValueError: an empty name; TypeError: a relative one
             raise ConfigError(f"plugins: module {name!r} does not import ({err})") from None
 
 
@@ -1166,12 +1227,17 @@ def load_preset(path: str | Path) -> tuple[dict[str, Any], list[Path]]:
         resolved = path.resolve()
         if resolved in chain:
             names = " -> ".join(p.name for p in chain + [resolved])
-            raise ConfigError(f"{first}: base chain {names} is a cycle")
+            raise ConfigError(f"{first}: base chain {_shown(names)} is a cycle")
         chain.append(resolved)
         try:
-            raw = yaml.safe_load(path.read_text()) or {}
+            raw = yaml.safe_load(path.read_text())
         except yaml.YAMLError as err:
             raise ConfigError(f"{path}: not valid YAML ({str(err).splitlines()[0]})") from None
+        except UnicodeDecodeError as err:
+            raise ConfigError(f"{path}: not a text file ({err.reason} at byte {err.start})") from None
+        except RecursionError:
+            raise ConfigError(f"{path}: not valid YAML (nested too deeply)") from None
+        raw = {} if raw is None else raw  # an empty file is an empty config; 0, [] or false are no config
         if not isinstance(raw, Mapping):
             raise ConfigError(f"{path}: expected a mapping of keys, got {raw!r}")
         raw = dict(raw)
@@ -1183,7 +1249,7 @@ def load_preset(path: str | Path) -> tuple[dict[str, Any], list[Path]]:
             raise ConfigError(f"{path}: base={base!r}: expected the path of another preset, e.g. base: temporal.yaml")
         parent = path.parent / base
         if not parent.is_file():
-            raise ConfigError(f"{path}: base {base!r} not found (looked for {parent})")
+            raise ConfigError(f"{path}: base {base!r} not found (looked for {_shown(str(parent))})")
         path = parent
     merged: dict[str, Any] = {}
     for layer in reversed(layers):
@@ -1210,6 +1276,13 @@ def config_to_dict(cfg: Any) -> dict[str, Any]:
             continue
         out[f.name] = config_to_dict(v) if dataclasses.is_dataclass(v) else (list(v) if isinstance(v, tuple) else v)
     return out
+
+
+def _contains_itself(value: Any, seen: tuple[int, ...] = ()) -> bool:
+    """Whether a mapping holds itself somewhere below (YAML: `ppo: &a {x: *a}`)."""
+    if not isinstance(value, Mapping):
+        return False
+    return id(value) in seen or any(_contains_itself(v, seen + (id(value),)) for v in value.values())
 
 
 def _to_plain(raw: Any) -> Any:
