@@ -23,6 +23,7 @@ from jaxphase.envs_registry import make_env, prepare_env
 from jaxphase.methods import make_algorithm
 from jaxphase.networks import ActorCritic
 from jaxphase.normalization import RunningStats
+from jaxphase.permutation import permutation as fast_permutation
 from jaxphase.ppo.losses import gae
 from jaxphase.ppo.rollout import make_rollout
 from jaxphase.train_state import EpisodeStats, TrainState
@@ -53,6 +54,12 @@ class Trainer:
     chunk_shared: Callable[[TrainState, Any], tuple[TrainState, dict]] | None = None
     optimizer: Any = None
     stochastic_policy: bool = True  # the trained policy is a distribution (sample or its mode); see `act_with`
+    # The iteration's two big phases as the iteration itself runs them, for `jaxphase bench ppo --profile`:
+    # rollout(model, env_state, episodes, schedule, key) -> (env_state, episodes, schedule, transitions, finished)
+    # and sgd(params, opt_state, stats, schedule, data, perms) -> (params, opt_state, losses)
+    rollout: Callable | None = None
+    sgd: Callable | None = None
+    epoch_permutations: Callable | None = None  # k_upd -> (update_epochs, batch) shuffles that sgd takes
 
     def policy_model(self, state: TrainState) -> tuple:
         """What acting reads of a (seed's, or batched) train state: (params, obs_stats)."""
@@ -81,14 +88,18 @@ def with_learning_rate(opt_state, learning_rate: jax.Array):
     return (clip_state, adam_state._replace(hyperparams=hyper))
 
 
-def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, demonstrator: Any = None) -> Trainer:
+def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, demonstrator: Any = None,
+               shuffle_before_rollout: bool = True) -> Trainer:
     """The pure functions of `cfg`. Reward phasing (`method: reward`) trains against `demonstrations`:
     given here, else read from `reward.demo_file`, else collected now from the env's rule demonstrator
     (`reward.demo_episodes` episodes, key from `run.seed`).
 
     `env`: your own Brax-API env instead of the one `cfg.env` names (docs/extending.md; it needs the
     `envs.contract` attributes), and `demonstrator`: your `envs.contract.Demonstrator` instead of the env's
-    `make_demonstrator` (the config's noise settings then do not apply: yours has its own)."""
+    `make_demonstrator` (the config's noise settings then do not apply: yours has its own).
+
+    `shuffle_before_rollout=False` draws each epoch's shuffle inside the SGD's epoch loop, after the rollout, as
+    the code did before 2026-12-24: the same numbers, slower (`jaxphase bench ppo --profile` times both)."""
     p = cfg.ppo
     raw_env, spec = make_env(cfg.env) if env is None else prepare_env(env, cfg.env)
     if demonstrator is not None:
@@ -134,18 +145,33 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, de
         params = optax.apply_updates(params, updates)
         return (params, opt_state, stats, schedule), {**metrics, "grad_norm": optax.tree.norm(grads)}
 
-    def update_epoch(carry, key):
+    def epoch_permutations(k_upd: jax.Array) -> jax.Array:
+        """(update_epochs, batch): each epoch's shuffle of the batch, `jax.random.permutation`'s exactly, by
+        single-array sorts (jaxphase.permutation: several times faster on XLA:CPU). They depend on the key
+        alone, so the iteration draws them before its rollout, where XLA:CPU may sort them beside it."""
+        return jax.vmap(lambda k: fast_permutation(k, batch))(jax.random.split(k_upd, p.update_epochs))
+
+    def update_epoch(carry, perm_or_key):
         params, opt_state, stats, schedule, data = carry
-        perm = jax.random.permutation(key, batch)
+        perm = perm_or_key if shuffle_before_rollout else jax.random.permutation(perm_or_key, batch)
         shuffled = jax.tree.map(lambda x: x[perm].reshape((p.num_minibatches, minibatch) + x.shape[1:]), data)
         (params, opt_state, stats, schedule), metrics = jax.lax.scan(
             update_minibatch, (params, opt_state, stats, schedule), shuffled)
         return (params, opt_state, stats, schedule, data), metrics
 
+    def sgd(params, opt_state, stats, schedule, data, perms):
+        """update_epochs passes over the flat batch `data`, num_minibatches minibatches each, in the order of
+        `perms` (`epoch_permutations`; with shuffle_before_rollout=False, the epochs' keys)."""
+        (params, opt_state, _, _, _), losses = jax.lax.scan(
+            update_epoch, (params, opt_state, stats, schedule, data), perms)
+        return params, opt_state, losses
+
     def iteration(state: TrainState, shared: Any = algo.shared) -> tuple[TrainState, dict]:
         rng, k_roll, k_upd = jax.random.split(state.rng, 3)
         # The hooks' keys: apart from the three above and from everything drawn from them.
         k_relabel, k_post = jax.random.split(jax.random.fold_in(state.rng, 3))
+        # the shuffles first, so that they are sorted beside the rollout (see epoch_permutations)
+        perms = epoch_permutations(k_upd) if shuffle_before_rollout else jax.random.split(k_upd, p.update_epochs)
         model = (state.params, state.obs_stats)
         env_state, episodes, schedule, tr, finished = rollout(model, state.env_state, state.episodes,
                                                               state.schedule, k_roll)
@@ -175,10 +201,8 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, de
         data = {"obs": tr["obs"], "action": tr["action"], "log_prob": tr["log_prob"], **targets,
                 **{k: tr[k] for k in algo.data_keys}}
         data = jax.tree.map(lambda x: x.reshape((batch,) + x.shape[2:]), data)
-        (params, opt_state, _, _, _), losses = jax.lax.scan(
-            update_epoch, (state.params, opt_state, stats, schedule, data),
-            jax.random.split(k_upd, p.update_epochs)
-        )
+        params, opt_state, losses = sgd(state.params, opt_state, stats, schedule, data,
+                                        perms)
         if algo.post_update is not None:
             schedule, post_metrics = algo.post_update(schedule, tr, (params, stats), k_post, shared)
             schedule_metrics = {**schedule_metrics, **post_metrics}
@@ -220,7 +244,8 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, de
         return jax.lax.scan(lambda s, _: iteration(s), state, None, length=n_chunks * cfg.run.chunk_iterations)
 
     return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec, algo, demonstrations,
-                   demonstrator, chunk_shared, optimizer)
+                   demonstrator, chunk_shared, optimizer, rollout=rollout, sgd=sgd,
+                   epoch_permutations=epoch_permutations)
 
 
 def check_demonstrator(demonstrator: Any, raw_env: Any, spec: Any) -> None:
