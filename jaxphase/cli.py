@@ -237,6 +237,9 @@ def build_parser() -> argparse.ArgumentParser:
     env.add_argument("--cpu-devices", type=_positive_int, default=None,
                      help="fetch MJX on CPU: JAX devices the CPU is split into (default: JAXPHASE_CPU_DEVICES, "
                           "else one per core; 1 = unsplit)")
+    env.add_argument("--profile", action="store_true",
+                     help="pyflags only: also time env.step built up part by part (physics, collisions, rules, "
+                          "observation) at the largest --batches size")
     env.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     ppo = bench_sub.add_parser("ppo", help="PPO steps/s and return: ours vs Brax's PPO vs SB3 (if installed)")
     ppo.add_argument("--steps", type=_positive_int, default=204_800,
@@ -248,6 +251,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="pyflags (against the rule player), pyflags-reach (alone, where every trainer learns) or both")
     ppo.add_argument("--task", dest="env", choices=["pyflags", "pyflags-reach", "both"], action=_DeprecatedFlag,
                      instead="--env")
+    ppo.add_argument("--profile", action="store_true",
+                     help="only our PPO: one iteration split into phases (env step, policy forward, critic + GAE, "
+                          "normalisation, SGD), each timed alone, with GFLOP/s against the measured matmul peak")
+    ppo.add_argument("--repeats", type=_positive_int, default=20, help="--profile: timed runs per phase (median; "
+                                                                        "default 20)")
     ppo.add_argument("--json", action="store_true")
     bsw = bench_sub.add_parser("sweep", help="a 16-point x 4-seed sweep against one 64-seed run of the same preset "
                                              "(env steps/s, compile apart)")
@@ -383,6 +391,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _fail(str(err))
         print(json.dumps(result) if args.json else sweep_table(result))
         return 0
+    if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-") and args.profile:
+        return _fail(f"bench env {args.domain}: --profile applies to pyflags only")
     if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-"):
         if any(b.startswith("mjx") for b in args.backends):
             _split_cpu_for_mjx(args.cpu_devices)
@@ -394,16 +404,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(json.dumps(result) if args.json else fetch_table(result))
         return 0
     if args.command == "bench" and args.bench == "env":
-        from jaxphase.bench.env import bench_pyflags, format_table
+        from jaxphase.bench.env import bench_pyflags, format_profile, format_table, profile_pyflags
 
-        result = bench_pyflags(args.batches or [1, 256, 4096, 16384], args.scan_steps or 1000, args.repeats or 3,
+        batches = args.batches or [1, 256, 4096, 16384]
+        result = bench_pyflags(batches, args.scan_steps or 1000, args.repeats or 3,
                                args.reference_steps or 3000, progress=None if args.json else print)
-        print(json.dumps(result) if args.json else format_table(result))
+        if args.profile:
+            result["profile"] = profile_pyflags(max(batches), args.scan_steps or 1000, args.repeats or 3,
+                                                progress=None if args.json else print)
+        text = format_table(result) + ("\n" + format_profile(result["profile"]) if args.profile else "")
+        print(json.dumps(result) if args.json else text)
         return 0
     if args.command == "bench" and args.bench == "ppo":
         from jaxphase.bench.ppo import bench_ppo, format_table as ppo_table
 
         envs = ("pyflags", "pyflags-reach") if args.env == "both" else (args.env,)
+        if args.profile:
+            from jaxphase.bench.ppo_profile import format_profile, profile_iteration
+
+            say = (lambda _m: None) if args.json else print
+            profiles = [profile_iteration(name, horizon=args.horizon, hidden=tuple(args.hidden), repeats=args.repeats,
+                                          say=say) for name in envs]
+            print(json.dumps({"profiles": profiles}) if args.json else "\n".join(map(format_profile, profiles)))
+            return 0
         result = bench_ppo(steps=args.steps, sb3_steps=args.sb3_steps, horizon=args.horizon, hidden=tuple(args.hidden),
                            envs=envs, progress=None if args.json else print)
         print(json.dumps(result) if args.json else ppo_table(result))

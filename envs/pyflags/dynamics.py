@@ -300,22 +300,37 @@ def _flags(game: GameState, arena: Arena) -> tuple[GameState, jax.Array, jax.Arr
     return game, pick[::-1], captured
 
 
+# step_game's parts in order, by the profile's groups (`jaxphase bench env pyflags --profile`)
+STEP_PARTS = {"physics": ("move", "fire", "death_and_respawn", "flags"),
+              "collisions": ("tank_tank", "push_out_static", "separate_pinned", "bullets")}
+
+
 def step_game(
-    game: GameState, actions: jax.Array, draws: StepDraws, arena: Arena, cfg: PyFlagsConfig
+    game: GameState, actions: jax.Array, draws: StepDraws, arena: Arena, cfg: PyFlagsConfig,
+    skip: frozenset = frozenset(),
 ) -> tuple[GameState, jax.Array]:
     """Advance the game one step. actions: (2, 3) raw (angular, linear, fire) of blue and red.
 
     Returns the new state (frames untouched) and blue's reward (+1 per blue capture, -1 per red one).
+    `skip` names parts (STEP_PARTS) to leave out, for the env profile only: the game is then not PyFlags.
     """
     angular, linear, fire = sanitize_actions(actions)
-    game = _move(game, angular, linear)
-    game = _tank_tank(game)
-    game = _push_out_static(game, arena)
-    game = _separate_pinned(game, arena)
-    game, fired = _fire(game, fire, cfg)
-    game, hit = _bullets(game, arena, arena.boxes)
-    game, events = _death_and_respawn(game, hit, draws, arena)
-    game, picked_up, captured = _flags(game, arena)
+    none = jnp.zeros((2,), bool)
+    if "move" not in skip:
+        game = _move(game, angular, linear)
+    if "tank_tank" not in skip:
+        game = _tank_tank(game)
+    if "push_out_static" not in skip:
+        game = _push_out_static(game, arena)
+    if "separate_pinned" not in skip:
+        game = _separate_pinned(game, arena)
+    game, fired = (game, none) if "fire" in skip else _fire(game, fire, cfg)
+    game, hit = (game, none) if "bullets" in skip else _bullets(game, arena, arena.boxes)
+    if "death_and_respawn" in skip:
+        events = Events.none()
+    else:
+        game, events = _death_and_respawn(game, hit, draws, arena)
+    game, picked_up, captured = (game, none, none) if "flags" in skip else _flags(game, arena)
     reward = captured[0].astype(arena.size.dtype) - captured[1].astype(arena.size.dtype)
     events = events.replace(fired=fired, picked_up=picked_up, captured=captured)
     return game.replace(t=game.t + 1, events=events), reward

@@ -27,8 +27,10 @@ def _action_table(seed: int = 0) -> np.ndarray:
     ).astype(np.float32)
 
 
-def jax_rollout(env: PyFlags, batch: int, steps: int) -> Callable:
+def jax_rollout(env: PyFlags, batch: int, steps: int, step: Callable | None = None) -> Callable:
+    """jit(keys -> checksum) of `steps` steps of `batch` envs (`step`: env.step, or a variant of it)."""
     table = jnp.asarray(_action_table())
+    step = step or env.step
 
     def run(keys):
         state = jax.vmap(env.reset)(keys)
@@ -37,7 +39,7 @@ def jax_rollout(env: PyFlags, batch: int, steps: int) -> Callable:
         def body(carry, t):
             state, checksum = carry
             actions = table[(env_ids + 31 * t) % ACTION_TABLE]
-            state = jax.vmap(env.step)(state, actions)
+            state = jax.vmap(step)(state, actions)
             return (state, checksum + state.obs.sum() + state.reward.sum()), None
 
         (state, checksum), _ = jax.lax.scan(body, (state, jnp.zeros(())), jnp.arange(steps))
@@ -96,6 +98,66 @@ def bench_pyflags(batches=(1, 256, 4096, 16384), steps: int = 1000, repeats: int
         "machine": f"{platform.machine()}, {jax.device_count()} x {jax.devices()[0].platform}, "
                    f"{__import__('os').cpu_count()} cores, jax {jax.__version__}",
     }
+
+
+# The profile's cumulative steps: each adds one part of env.step to the one before; the last is env.step's work.
+PROFILE_PARTS = ("physics", "collisions", "rules", "observation")
+
+
+def partial_step(env: PyFlags, parts: tuple[str, ...]) -> Callable:
+    """env.step doing only `parts` of PROFILE_PARTS (red stands still without "rules"; the frames stay as
+    they are without "observation"): the profile's stand-in, with env.step's shapes."""
+    from envs.pyflags import dynamics, observation
+
+    skip = frozenset(name for group, names in dynamics.STEP_PARTS.items() if group not in parts for name in names)
+    if "physics" not in parts:
+        raise ValueError("the profile's steps all include physics")
+
+    def step(state, action):
+        arena = env.arena()
+        game = state.pipeline_state
+        red = env.opponent_action(game, arena) if "rules" in parts else jnp.zeros((3,), action.dtype)
+        actions = jnp.stack([env.game_action(action.astype(red.dtype)), red])
+        draws = dynamics.step_draws(game.key, game.t, env.config)
+        game, reward = dynamics.step_game(game, actions, draws, arena, env.config, skip=skip)
+        if "observation" in parts:
+            game = game.replace(frames=observation.push_frame(game.frames, observation.frame(game, arena, env.config)))
+        return state.replace(pipeline_state=game, obs=game.frames.reshape(-1), reward=reward)
+
+    return step
+
+
+def profile_pyflags(batch: int = 4096, steps: int = 1000, repeats: int = 3,
+                    progress: Callable[[str], None] | None = print) -> dict:
+    """Time per env step of env.step built up part by part (PROFILE_PARTS), at one batch size; each part's
+    cost is the difference to the step before it. Also env.step itself, which the last row must match."""
+    say = progress or (lambda _msg: None)
+    env = PyFlags(PyFlagsConfig(horizon=steps))
+    keys = jax.random.split(jax.random.PRNGKey(0), batch)
+    rows, before = [], 0.0
+    for i in range(len(PROFILE_PARTS)):
+        parts = PROFILE_PARTS[: i + 1]
+        _, run_s = time_compiled(jax_rollout(env, batch, steps, partial_step(env, parts)), keys, repeats)
+        ns = 1e9 * run_s / (batch * steps)
+        rows.append({"part": parts[-1], "cumulative_ns_per_step": ns, "ns_per_step": ns - before})
+        say(f"  + {parts[-1]:12} {ns:8.1f} ns/step cumulative ({ns - before:+.1f})")
+        before = ns
+    _, run_s = time_compiled(jax_rollout(env, batch, steps), keys, repeats)
+    full = 1e9 * run_s / (batch * steps)
+    say(f"  env.step      {full:8.1f} ns/step ({1e9 / full:,.0f} steps/s)")
+    for r in rows:
+        r["share"] = r["ns_per_step"] / before
+    return {"batch": batch, "scan_steps": steps, "parts": rows, "env_step_ns": full, "env_steps_per_s": 1e9 / full}
+
+
+def format_profile(result: dict) -> str:
+    lines = [f"PyFlags env.step by part (batch {result['batch']}, lax.scan of {result['scan_steps']} steps; each "
+             f"row adds one part)", f"  {'part':12} {'ns/step':>9} {'share':>7} {'cumulative':>11}"]
+    for r in result["parts"]:
+        lines.append(f"  {r['part']:12} {r['ns_per_step']:9.1f} {100 * r['share']:6.1f}% "
+                     f"{r['cumulative_ns_per_step']:11.1f}")
+    lines.append(f"  {'env.step':12} {result['env_step_ns']:9.1f} {'':>7} ({result['env_steps_per_s']:,.0f} steps/s)")
+    return "\n".join(lines)
 
 
 def format_table(result: dict) -> str:

@@ -55,15 +55,21 @@ ENVS = ("pyflags", "pyflags-reach")
 EVAL_EPISODES = 16
 
 
-def _ours(task: str, steps: int, horizon: int, hidden: tuple[int, ...], num_envs: int, unroll: int,
-          minibatches: int, epochs: int, say: Callable) -> dict:
-    cfg = config_from_dict({
+def ppo_config(task: str, steps: int, horizon: int, hidden: tuple[int, ...], num_envs: int, unroll: int,
+               minibatches: int, epochs: int, chunk_iterations: int = 10):
+    """Our PPO's config for the benchmark's settings (the same in the timing and in the profile)."""
+    return config_from_dict({
         "env": {"name": task, "horizon": horizon},
         "network": {"hidden": list(hidden), "shared": False},
         "ppo": {"total_steps": steps, "num_envs": num_envs, "unroll_length": unroll, "num_minibatches": minibatches,
                 "update_epochs": epochs, "ent_coef": 0.01, "normalize_observations": True},
-        "run": {"chunk_iterations": 10},
+        "run": {"chunk_iterations": chunk_iterations},
     })
+
+
+def _ours(task: str, steps: int, horizon: int, hidden: tuple[int, ...], num_envs: int, unroll: int,
+          minibatches: int, epochs: int, say: Callable) -> dict:
+    cfg = ppo_config(task, steps, horizon, hidden, num_envs, unroll, minibatches, epochs)
     trainer = make_train(cfg)
     state = jax.jit(trainer.init)(jax.random.PRNGKey(0))
     chunk = jax.jit(trainer.chunk)
