@@ -23,7 +23,9 @@ HEADER = """# Config keys
 Every key a preset (`configs/<env>/<preset>.yaml`) or `--set section.key=value` may set, with its type, default,
 allowed values and meaning. A preset lists only what it changes: `base: other.yaml` starts from another preset's
 values, and every key not set keeps the default below. An unknown key, a wrong type or a value outside what is
-allowed is refused in one line naming the key (exit 2).
+allowed is refused in one line naming the key (exit 2). Beyond each key's own range, every number must fit
+the arrays it becomes: a float must be finite and within float32's range (|x| <= 3.4e38), an integer within
+int32's (-2^31 <= n < 2^31; keys named `total_steps`, counted in Python: 63 bits).
 
 Generated from the config dataclasses in `jaxphase/config.py` by `python -m jaxphase.config_docs`; do not edit
 by hand (tests/test_config_docs.py fails when this page is out of date).

@@ -93,7 +93,10 @@ def evaluate(run: str | Path, episodes: int = 8, seed: int = 0, video: str | Non
     from jaxphase.checkpoint import CheckpointFormatError
     from jaxphase.runs import make_trainer, restore_latest, run_demonstrations
 
-    trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, run))
+    try:  # e.g. a demo file or a plugin that the run's config names and that is gone
+        trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, run))
+    except ConfigError as err:
+        raise EvalError(f"{cfg_path}: {err}") from None
     try:
         restored = restore_latest(run, cfg, trainer)
     except CheckpointFormatError as err:  # its structure differs from what its config builds now: one line

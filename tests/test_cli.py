@@ -136,3 +136,19 @@ def test_old_row_names_are_renamed_with_a_line(capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "'HER + demos'" in err
     assert _reproduce_rows("TP V1,,PPO") == ("TP V1", "PPO") and _reproduce_rows(None) is None
+
+
+def test_eval_of_a_run_whose_demonstrations_file_is_broken_exits_2_with_one_line(tmp_path, capsys):
+    """A ConfigError raised while the trainer is built (here: the run's demo file is not a demonstrations file)
+    is one line and exit 2, as the config's own errors are."""
+    import yaml
+
+    from jaxphase.config import config_to_dict, load_config
+
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not an npz")
+    cfg = load_config("pyflags/reward_cpu.yaml", [f"reward.demo_file={bad}"])
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(config_to_dict(cfg)))
+    assert main(["eval", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "not a demonstrations file" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
