@@ -101,15 +101,18 @@ def bench_pyflags(batches=(1, 256, 4096, 16384), steps: int = 1000, repeats: int
 
 
 # The profile's cumulative steps: each adds one part of env.step to the one before; the last is env.step's work.
-PROFILE_PARTS = ("physics", "collisions", "rules", "observation")
+# physics first (the moves, fire, deaths and flags), then the collisions one by one, the rule player, the frames
+PROFILE_PARTS = ("physics", "tank_tank", "push_out_static", "separate_pinned", "bullets", "rules", "observation")
 
 
 def partial_step(env: PyFlags, parts: tuple[str, ...]) -> Callable:
-    """env.step doing only `parts` of PROFILE_PARTS (red stands still without "rules"; the frames stay as
-    they are without "observation"): the profile's stand-in, with env.step's shapes."""
+    """env.step doing only `parts` (of PROFILE_PARTS, or a group of dynamics.STEP_PARTS such as "collisions";
+    red stands still without "rules"; the frames stay as they are without "observation"): the profile's
+    stand-in, with env.step's shapes."""
     from envs.pyflags import dynamics, observation
 
-    skip = frozenset(name for group, names in dynamics.STEP_PARTS.items() if group not in parts for name in names)
+    wanted = set(parts) | {name for group in parts for name in dynamics.STEP_PARTS.get(group, ())}
+    skip = frozenset(name for names in dynamics.STEP_PARTS.values() for name in names if name not in wanted)
     if "physics" not in parts:
         raise ValueError("the profile's steps all include physics")
 
@@ -140,11 +143,11 @@ def profile_pyflags(batch: int = 4096, steps: int = 1000, repeats: int = 3,
         _, run_s = time_compiled(jax_rollout(env, batch, steps, partial_step(env, parts)), keys, repeats)
         ns = 1e9 * run_s / (batch * steps)
         rows.append({"part": parts[-1], "cumulative_ns_per_step": ns, "ns_per_step": ns - before})
-        say(f"  + {parts[-1]:12} {ns:8.1f} ns/step cumulative ({ns - before:+.1f})")
+        say(f"  + {parts[-1]:16} {ns:8.1f} ns/step cumulative ({ns - before:+.1f})")
         before = ns
     _, run_s = time_compiled(jax_rollout(env, batch, steps), keys, repeats)
     full = 1e9 * run_s / (batch * steps)
-    say(f"  env.step      {full:8.1f} ns/step ({1e9 / full:,.0f} steps/s)")
+    say(f"  env.step          {full:8.1f} ns/step ({1e9 / full:,.0f} steps/s)")
     for r in rows:
         r["share"] = r["ns_per_step"] / before
     return {"batch": batch, "scan_steps": steps, "parts": rows, "env_step_ns": full, "env_steps_per_s": 1e9 / full}
@@ -152,11 +155,11 @@ def profile_pyflags(batch: int = 4096, steps: int = 1000, repeats: int = 3,
 
 def format_profile(result: dict) -> str:
     lines = [f"PyFlags env.step by part (batch {result['batch']}, lax.scan of {result['scan_steps']} steps; each "
-             f"row adds one part)", f"  {'part':12} {'ns/step':>9} {'share':>7} {'cumulative':>11}"]
+             f"row adds one part)", f"  {'part':16} {'ns/step':>9} {'share':>7} {'cumulative':>11}"]
     for r in result["parts"]:
-        lines.append(f"  {r['part']:12} {r['ns_per_step']:9.1f} {100 * r['share']:6.1f}% "
+        lines.append(f"  {r['part']:16} {r['ns_per_step']:9.1f} {100 * r['share']:6.1f}% "
                      f"{r['cumulative_ns_per_step']:11.1f}")
-    lines.append(f"  {'env.step':12} {result['env_step_ns']:9.1f} {'':>7} ({result['env_steps_per_s']:,.0f} steps/s)")
+    lines.append(f"  {'env.step':16} {result['env_step_ns']:9.1f} {'':>7} ({result['env_steps_per_s']:,.0f} steps/s)")
     return "\n".join(lines)
 
 

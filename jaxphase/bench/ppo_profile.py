@@ -16,7 +16,9 @@ of the shared machine slows all alike):
 - dense layers alone (for comparison): the SGD's matmuls and tanh, forward and backward, on the same minibatch
   shapes, with nothing else: what matmuls of these sizes reach on this machine;
 - iteration: one whole iteration (a chunk of `chunk_iterations`, divided); "rest" is what the phases above
-  leave of it (metrics, schedule, the glue between phases), negative where phases overlap in the iteration.
+  leave of it (metrics, schedule, the glue between phases), negative where phases overlap in the iteration;
+- iteration, state donated (for comparison): the chunk compiled with `donate_argnums=0`, each call fed the
+  last one's state (as is the chunk it is set against, in turns), scaled to the iteration row.
 
 Dense-layer FLOPs are counted from the layer widths (2 * fan_in * fan_out per sample and layer; a backward
 pass as two forwards) and set against the f32 matmul peak (a 2048^3 matmul) timed in the same rounds.
@@ -52,6 +54,21 @@ def _timed(programs: dict[str, tuple[Callable, tuple]], repeats: int) -> dict[st
         for name, (_, args) in programs.items():
             t = time.perf_counter()
             jax.block_until_ready(compiled[name](*args))
+            times[name].append(time.perf_counter() - t)
+    return {name: statistics.median(ts) for name, ts in times.items()}
+
+
+def _chained(chunks: dict[str, Callable], state, repeats: int) -> dict[str, float]:
+    """Median seconds of one call of each compiled `chunk(state) -> (state, metrics)`, each fed its own last
+    output (as the driver does), in turns: what donating the state saves, which a fixed argument cannot show."""
+    states = {name: jax.tree.map(jnp.copy, state) for name in chunks}
+    for name, fn in chunks.items():
+        states[name] = jax.block_until_ready(fn(states[name])[0])
+    times: dict[str, list[float]] = {name: [] for name in chunks}
+    for _ in range(repeats):
+        for name, fn in chunks.items():
+            t = time.perf_counter()
+            states[name] = jax.block_until_ready(fn(states[name])[0])
             times[name].append(time.perf_counter() - t)
     return {name: statistics.median(ts) for name, ts in times.items()}
 
@@ -164,8 +181,14 @@ def profile_iteration(task: str = "pyflags", horizon: int = 512, hidden: tuple[i
         "matmul peak": (matmul, matmul_args),
     }
     sec = _timed(programs, repeats)
+    fresh = lambda: jax.tree.map(jnp.copy, state)
+    kept = jax.jit(chunk).lower(fresh()).compile()
+    donated = jax.jit(chunk, donate_argnums=0).lower(fresh()).compile()
+    chained = _chained({"kept": kept, "donated": donated}, state, repeats)
+    sec["iteration, state donated"] = chained["donated"] * sec["iteration"] / chained["kept"]  # on the same scale
     sec["iteration"] /= chunk_iterations
     sec["iteration, shuffles drawn in the SGD loop"] /= chunk_iterations
+    sec["iteration, state donated"] /= chunk_iterations
     peak = peak if peak is not None else matmul_flops / sec.pop("matmul peak")
     sec.pop("matmul peak", None)
     flops = {
@@ -177,7 +200,7 @@ def profile_iteration(task: str = "pyflags", horizon: int = 512, hidden: tuple[i
         "dense layers alone": p.update_epochs * B * 3 * (actor + critic),
     }
     flops["iteration"] = flops["rollout"] + flops["critic + GAE"] + flops["SGD"]
-    flops["iteration, shuffles drawn in the SGD loop"] = flops["iteration"]
+    flops["iteration, shuffles drawn in the SGD loop"] = flops["iteration, state donated"] = flops["iteration"]
     # the permutations are sorted beside the rollout (Trainer.epoch_permutations), so "rest" may be negative:
     # the phases run one after another here add up to more than the iteration that overlaps them
     in_iteration = ("epoch permutations", "rollout", "critic + GAE", "normalisation", "SGD")
@@ -193,6 +216,7 @@ def profile_iteration(task: str = "pyflags", horizon: int = 512, hidden: tuple[i
     return {"env": task, "batch": B, "num_envs": N, "unroll_length": T, "minibatches": p.num_minibatches,
             "epochs": p.update_epochs, "hidden": list(hidden), "matmul_peak_gflops": peak / 1e9,
             "steps_per_s": B / total, "shuffle_first_speedup": sec["iteration, shuffles drawn in the SGD loop"] / total,
+            "donation_speedup": chained["kept"] / chained["donated"],
             "phases": phases}
 
 
@@ -201,7 +225,7 @@ def optax_norm(tree) -> jax.Array:
 
 
 INDENT = {"policy forward", "SGD forward + backward", "SGD minibatch gather", "env step"}
-BESIDE = {"dense layers alone", "iteration, shuffles drawn in the SGD loop"}  # not part of the iteration's sum
+BESIDE = {"dense layers alone", "iteration, shuffles drawn in the SGD loop", "iteration, state donated"}  # not part of the iteration's sum
 
 
 def format_profile(r: dict) -> str:
@@ -211,7 +235,7 @@ def format_profile(r: dict) -> str:
              f"  {'phase':52} {'ms':>8} {'of iter.':>9} {'GFLOP/s':>9} {'of peak':>8}"]
     order = ["epoch permutations", "rollout", "env step", "policy forward", "critic + GAE", "normalisation", "SGD",
              "SGD forward + backward", "SGD minibatch gather", "rest", "iteration", "dense layers alone",
-             "iteration, shuffles drawn in the SGD loop"]
+             "iteration, shuffles drawn in the SGD loop", "iteration, state donated"]
     for name in order:
         row = r["phases"][name]
         label = ("  of which " if name in INDENT else "(for comparison) " if name in BESIDE else "") + name
@@ -219,4 +243,6 @@ def format_profile(r: dict) -> str:
         lines.append(f"  {label:52} {row['ms']:8.2f} {100 * row['share']:8.1f}% {g}")
     lines.append(f"  shuffles drawn before the rollout (batched, sorted beside it): {r['shuffle_first_speedup']:.2f}x the "
                  f"iteration that draws them in its SGD loop (same numbers)")
+    lines.append(f"  the train state donated to each chunk call (chained, as the driver calls it): "
+                 f"{r['donation_speedup']:.2f}x the chunk that keeps its input")
     return "\n".join(lines)
