@@ -2,7 +2,8 @@
 write the same metrics.csv, value for value, as the code before it did (tests/golden/metrics/, written from
 commit 08416fa by tests/golden/write_metrics.py; wall_s left out). Today's runs are trained the same way: one
 fresh process with no inherited XLA flags (a pytest worker holds other tests' flags, which change XLA's floats
-in the last digits)."""
+in the last digits). Value for value on the kind of CPU that wrote the fixtures; elsewhere to float rounding
+(FIXTURE_CPU below)."""
 
 from __future__ import annotations
 
@@ -16,7 +17,30 @@ import pytest
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "golden"))
 
-from write_metrics import OUT, RUNS, clean_env  # noqa: E402
+from write_metrics import OUT, RUNS, clean_env, cpu_signature  # noqa: E402
+
+# The fixtures' CPU (tests/golden/metrics/cpu.txt). Those of 2026-12-22 matched value for value in CI and on the
+# project's machine of that day; on an x86_64 machine with AVX-512 (2026-12-24) they did not, neither for today's
+# code nor for the commit before it (40af0af), so cpu.txt was set to "x86_64 no-avx512" by that inference. On
+# another kind the check is: the same rows and columns, every count, step, return and score the same, and each
+# other float within float32 rounding grown over a few iterations (measured there: at most 0.3% relative,
+# 2.2e-5 absolute on a loss near zero).
+FIXTURE_CPU = (OUT / "cpu.txt").read_text().strip()
+EXACT = cpu_signature() == FIXTURE_CPU
+COUNTS = {"iteration", "env_steps", "seed", "episodes", "episode_return", "episode_score", "episode_success"}
+REL, ABS = 1e-2, 1e-4
+
+
+def _close(column: str, got: str, want: str) -> bool:
+    if got == want:
+        return True
+    if column in COUNTS:
+        return False
+    try:
+        g, w = float(got), float(want)
+    except ValueError:
+        return False
+    return abs(g - w) <= ABS + REL * max(abs(g), abs(w))
 
 
 @pytest.fixture(scope="module")
@@ -38,5 +62,12 @@ def test_metrics_csv_equals_the_one_written_before_the_redesign(name, today):
     want = (OUT / f"{name}.csv").read_text().splitlines()
     got = (today / f"{name}.csv").read_text().splitlines()
     assert got[0] == want[0], "the columns changed"
-    diff = [(i, g, w) for i, (g, w) in enumerate(zip(got, want)) if g != w]
-    assert len(got) == len(want) and not diff, f"{len(diff)} rows differ; first: {diff[:1]}"
+    if EXACT:
+        diff = [(i, g, w) for i, (g, w) in enumerate(zip(got, want)) if g != w]
+        assert len(got) == len(want) and not diff, f"{len(diff)} rows differ; first: {diff[:1]}"
+        return
+    columns = want[0].split(",")
+    diff = [(i, c, g, w) for i, (grow, wrow) in enumerate(zip(got[1:], want[1:]), 1)
+            for c, g, w in zip(columns, grow.split(","), wrow.split(",")) if not _close(c, g, w)]
+    assert len(got) == len(want) and not diff, (f"on {cpu_signature()} (fixtures: {FIXTURE_CPU}), {len(diff)} values "
+                                                f"beyond float rounding; first: {diff[:1]}")

@@ -71,6 +71,21 @@ def train(name: str, out: Path) -> str:
     return text.getvalue()
 
 
+def cpu_signature() -> str:
+    """The machine's float fingerprint for these runs: its architecture and, on x86, whether it has AVX-512.
+    The same code gives other last digits on an AVX-512 CPU (seen on 2026-12-24: 14 of 14 runs, at 1e-7 relative
+    in the first iteration's losses; `--xla_cpu_max_isa=AVX2` does not bring them back, turning XLA's YNNPACK
+    fusions off changes them again, so the likely source is a library that picks its kernels at run time)."""
+    import platform
+
+    arch = platform.machine()
+    try:
+        flags = next((line.split(":", 1)[1].split() for line in open("/proc/cpuinfo") if line.startswith("flags")), [])
+    except OSError:
+        flags = []
+    return f"{arch} {'avx512' if 'avx512f' in flags else 'no-avx512'}" if arch in ("x86_64", "AMD64") else arch
+
+
 def clean_env(environ: dict) -> dict:
     """The environment a golden run gets: no XLA flags of the caller's, so every run compiles alike (a
     pytest worker may hold other tests' flags; XLA's float results differ in the last digits between them)."""
@@ -89,6 +104,8 @@ if __name__ == "__main__":
         out, args = Path(args[1]), args[2:]
     names = args or list(RUNS)
     out.mkdir(parents=True, exist_ok=True)
+    if out == OUT:  # the fixtures say where they were written (test_golden_metrics compares exactly only there)
+        (OUT / "cpu.txt").write_text(cpu_signature() + "\n")
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             (out / f"{name}.csv").write_text(train(name, Path(tmp)))
