@@ -245,6 +245,9 @@ def build_parser() -> argparse.ArgumentParser:
     ppo.add_argument("--steps", type=_positive_int, default=204_800,
                      help="env steps per seed (one seed) for each trainer (default 204800)")
     ppo.add_argument("--sb3-steps", type=_positive_int, default=None, help="SB3's budget (default: --steps)")
+    ppo.add_argument("--rounds", type=_positive_int, default=1,
+                     help="ours and Brax trained this many times in turns; ours / Brax is the median of the paired "
+                          "ratios (default 1)")
     ppo.add_argument("--horizon", type=_positive_int, default=512, help="episode length in env steps (default 512)")
     ppo.add_argument("--hidden", type=_positive_int, nargs="+", default=[64, 64])
     ppo.add_argument("--env", choices=["pyflags", "pyflags-reach", "both"], default="both",
@@ -391,6 +394,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _fail(str(err))
         print(json.dumps(result) if args.json else sweep_table(result))
         return 0
+    if args.command == "bench" and args.bench == "ppo" and args.profile and args.rounds != 1:
+        return _fail("bench ppo: --rounds applies to the trainers' comparison, not to --profile")
     if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-") and args.profile:
         return _fail(f"bench env {args.domain}: --profile applies to pyflags only")
     if args.command == "bench" and args.bench == "env" and args.domain.startswith("fetch-"):
@@ -428,7 +433,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(json.dumps({"profiles": profiles}) if args.json else "\n".join(map(format_profile, profiles)))
             return 0
         result = bench_ppo(steps=args.steps, sb3_steps=args.sb3_steps, horizon=args.horizon, hidden=tuple(args.hidden),
-                           envs=envs, progress=None if args.json else print)
+                           envs=envs, progress=None if args.json else print, rounds=args.rounds)
         print(json.dumps(result) if args.json else ppo_table(result))
         return 0
     if args.command == "bench" and args.bench == "sb3-her":

@@ -68,3 +68,30 @@ def test_the_env_profile_is_refused_for_fetch(capsys):
     assert main(["bench", "env", "fetch-slide", "--profile"]) == 2
     err = capsys.readouterr().err
     assert "--profile applies to pyflags only" in err and "Traceback" not in err
+
+
+def test_rounds_are_refused_with_the_profile(capsys):
+    assert main(["bench", "ppo", "--profile", "--rounds", "3"]) == 2
+    err = capsys.readouterr().err
+    assert "--rounds applies to the trainers' comparison" in err and "Traceback" not in err
+
+
+def test_rounds_run_ours_and_brax_in_turns_and_pair_their_ratios(monkeypatch):
+    """bench ppo --rounds: ours, Brax, ours, Brax, ... and ours / Brax the median of each round's own ratio."""
+    from jaxphase.bench import ppo
+
+    calls, speeds = [], iter([100.0, 50.0, 90.0, 100.0, 120.0, 60.0])  # rounds: 2.0x, 0.9x, 2.0x
+
+    def trainer(name):
+        def run(task, steps, *args):
+            calls.append(name)
+            return {"sps": next(speeds), "return": 0.0, "compile_s": 1.0}
+        return run
+
+    monkeypatch.setattr(ppo, "_ours", trainer("ours"))
+    monkeypatch.setattr(ppo, "_brax", trainer("brax"))
+    monkeypatch.setattr(ppo, "_sb3", lambda *a: None)
+    r = ppo._bench_env("pyflags-reach", 1, 1, 8, (4,), 2, 2, 1, 1, lambda _m: None, rounds=3)
+    assert calls == ["ours", "brax"] * 3
+    assert r["ours_vs_brax_rounds"] == [2.0, 0.9, 2.0] and r["ours_vs_brax_sps"] == 2.0
+    assert r["ours_sps"] == 100.0 and r["brax_sps"] == 60.0  # the medians of each trainer's rounds

@@ -163,21 +163,31 @@ def _sb3(task: str, view: str, steps: int, horizon: int, hidden: tuple[int, ...]
 
 
 def _bench_env(task: str, steps: int, sb3_steps: int, horizon: int, hidden: tuple[int, ...], num_envs: int,
-                unroll: int, minibatches: int, epochs: int, say: Callable) -> dict:
+                unroll: int, minibatches: int, epochs: int, say: Callable, rounds: int = 1) -> dict:
     args = (horizon, tuple(hidden), num_envs, unroll, minibatches, epochs, say)
     say(f"{task}: {steps:,} steps, network {tuple(hidden)} tanh (actor and critic), batch {num_envs} x {unroll}, "
         f"{minibatches} minibatches x {epochs} epochs, observations normalised")
-    ours = _ours(task, steps, *args)
-    brax = _brax(task, steps, *args)
+    # rounds > 1: ours and Brax in turns, so that each ratio pairs two runs a few seconds apart (the machine's
+    # speed moves by more than the gap between the trainers from one minute to the next)
+    pairs = []
+    for i in range(rounds):
+        if rounds > 1:
+            say(f"  round {i + 1} of {rounds}")
+        pairs.append((_ours(task, steps, *args), _brax(task, steps, *args)))
+    ours, brax = pairs[0]
+    paired = [o["sps"] / b["sps"] for o, b in pairs]
     sb3 = _sb3(task, "jax", sb3_steps, *args)
     ref = _sb3(task, "reference", sb3_steps, *args) if task == "pyflags" else None
     get = lambda r, k: r[k] if r else None
     ratio = lambda a, b: a / b if a and b else None
     return {
-        "ours_sps": ours["sps"], "brax_sps": brax["sps"], "sb3_sps": get(sb3, "sps"), "sb3_reference_sps": get(ref, "sps"),
+        "ours_sps": statistics.median(o["sps"] for o, _ in pairs), "brax_sps": statistics.median(b["sps"] for _, b in pairs),
+        "sb3_sps": get(sb3, "sps"), "sb3_reference_sps": get(ref, "sps"),
+        "ours_sps_rounds": [o["sps"] for o, _ in pairs], "brax_sps_rounds": [b["sps"] for _, b in pairs],
+        "ours_vs_brax_rounds": paired,
         "ours_return": ours["return"], "brax_return": brax["return"], "sb3_return": get(sb3, "return"),
         "sb3_reference_return": get(ref, "return"),
-        "ours_vs_brax_sps": ours["sps"] / brax["sps"], "ours_vs_sb3_sps": ratio(ours["sps"], get(sb3, "sps")),
+        "ours_vs_brax_sps": statistics.median(paired), "ours_vs_sb3_sps": ratio(ours["sps"], get(sb3, "sps")),
         "sb3_jax_vs_reference_sps": ratio(get(sb3, "sps"), get(ref, "sps")),
         "steps": steps, "sb3_steps": sb3_steps, "ours_compile_s": ours["compile_s"],
     }
@@ -185,8 +195,10 @@ def _bench_env(task: str, steps: int, sb3_steps: int, horizon: int, hidden: tupl
 
 def bench_ppo(steps: int = 204_800, sb3_steps: int | None = None, horizon: int = 512, hidden=(64, 64),
               num_envs: int = 32, unroll: int = 64, minibatches: int = 4, epochs: int = 4,
-              envs: tuple[str, ...] = ENVS, progress: Callable[[str], None] | None = print) -> dict:
-    """{"envs": {env name: figures}} for each of `envs`, plus the matmul peak and our share of it (on the first)."""
+              envs: tuple[str, ...] = ENVS, progress: Callable[[str], None] | None = print, rounds: int = 1) -> dict:
+    """{"envs": {env name: figures}} for each of `envs`, plus the matmul peak and our share of it (on the first).
+    With `rounds` > 1 ours and Brax train that many times in turns; steps/s are the medians and ours / Brax the
+    median of the rounds' paired ratios (each round's figures under `*_rounds`)."""
     say = progress or (lambda _m: None)
     for name in envs:
         if name not in ENVS:
@@ -196,7 +208,7 @@ def bench_ppo(steps: int = 204_800, sb3_steps: int | None = None, horizon: int =
     result: dict = {"matmul_peak_gflops": peak / 1e9, "envs": {}}
     for name in envs:
         result["envs"][name] = _bench_env(name, steps, sb3_steps or steps, horizon, tuple(hidden), num_envs, unroll,
-                                            minibatches, epochs, say)
+                                            minibatches, epochs, say, rounds)
     first = result["envs"][envs[0]]
     flops = _flops_per_env_step(136, tuple(hidden), 3, epochs) * first["ours_sps"]
     result.update({"ours_gflops": flops / 1e9, "ours_peak_fraction": flops / peak})
@@ -215,6 +227,9 @@ def format_table(r: dict) -> str:
                   f"  {'sb3 (jax env)':16} {cell(t['sb3_sps'], '>12,.0f')} {cell(t['sb3_return'], '>+13.3f')}"]
         if t["sb3_reference_sps"] is not None:
             lines.append(f"  {'sb3 (reference)':16} {t['sb3_reference_sps']:>12,.0f} {t['sb3_reference_return']:>+13.3f}")
+        if len(t["ours_vs_brax_rounds"]) > 1:
+            lines.append("  ours / brax by round: " + ", ".join(f"{x:.2f}x" for x in t["ours_vs_brax_rounds"])
+                         + " (steps/s above: medians)")
         lines.append(f"  ours / brax SPS: {t['ours_vs_brax_sps']:.2f}x; ours / sb3 SPS: "
                      f"{cell(t['ours_vs_sb3_sps'], '.1f')}x; sb3 on the jax env / on the reference: "
                      f"{cell(t['sb3_jax_vs_reference_sps'], '.1f')}x")
