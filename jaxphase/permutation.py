@@ -2,7 +2,8 @@
 
 JAX shuffles by sorting: a few rounds of `lax.sort_key_val` of fresh random 32-bit keys, stably. On XLA:CPU a
 sort with a payload calls a compiled comparator per comparison, while a sort of one primitive array takes a
-fast path, about 7x faster (measured: 2.4 ms against 0.33 ms for 4 x 2048 keys). So each round here is a
+fast path (`jaxphase bench ppo --profile` sets the whole iteration with these shuffles against it with JAX's:
+1.14-1.16x in docs/benchmarks.md). So each round here is a
 least-significant-digit radix sort built from single-array sorts: each pass packs a digit of the keys and the
 element's current rank into one uint32 and sorts that. A stable sort by each digit in turn, lowest first, is a
 stable sort by the whole key, so the permutation is exactly JAX's (tests/test_permutation.py checks it against

@@ -1,5 +1,5 @@
 """The profiles of issue 41 time the code that trains, not a copy: `bench ppo --profile` times the trainer's own
-rollout and SGD functions (composed, they are one iteration, value for value), and `bench env pyflags --profile`
+rollout and SGD functions (composed, they are one iteration, to float rounding: two programs fuse apart), and `bench env pyflags --profile`
 builds env.step up from parts whose sum is env.step exactly."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from jaxphase.onpolicy.train import make_train
 from jaxphase.ppo.losses import gae
 
 
-def test_rollout_then_sgd_is_one_iteration_value_for_value():
+def test_rollout_then_sgd_is_one_iteration():
     cfg = config_from_dict({"env": {"name": "pyflags", "horizon": 16}, "network": {"hidden": [8], "shared": False},
                             "ppo": {"total_steps": 64, "num_envs": 2, "unroll_length": 8, "num_minibatches": 2,
                                     "update_epochs": 2, "normalize_observations": True}})

@@ -71,3 +71,13 @@ def test_metrics_csv_equals_the_one_written_before_the_redesign(name, today):
             for c, g, w in zip(columns, grow.split(","), wrow.split(",")) if not _close(c, g, w)]
     assert len(got) == len(want) and not diff, (f"on {cpu_signature()} (fixtures: {FIXTURE_CPU}), {len(diff)} values "
                                                 f"beyond float rounding; first: {diff[:1]}")
+
+
+def test_the_other_cpu_check_passes_rounding_and_fails_real_changes():
+    """The tolerance used away from the fixtures' CPU: last-digit gaps pass; a changed count or return, a float
+    off by a few percent, or a value that became text fail."""
+    assert _close("loss", "0.05305812507867813", "0.05305813252925873")
+    assert _close("pg_loss", "0.00012280046939849854", "0.0001452118158340454")  # near zero: the absolute term
+    assert not _close("loss", "0.29", "0.30")
+    assert not _close("episodes", "3.0", "3.0000001") and not _close("episode_return", "-0.5", "-0.4999999")
+    assert not _close("loss", "nan", "0.1") and not _close("loss", "", "0.1")

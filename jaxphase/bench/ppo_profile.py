@@ -32,6 +32,7 @@ from typing import Callable
 
 import jax
 import jax.numpy as jnp
+import optax
 
 from jaxphase import distributions
 from jaxphase.bench.ppo import ppo_config
@@ -136,7 +137,7 @@ def profile_iteration(task: str = "pyflags", horizon: int = 512, hidden: tuple[i
         def step(acc, mb_data):
             net = lambda prm, obs: trainer.apply((prm, stats), obs)
             (loss, _), g = jax.value_and_grad(trainer.algorithm.loss, has_aux=True)(params, net, mb_data, schedule)
-            return acc + loss + optax_norm(g), None
+            return acc + loss + optax.tree.norm(g), None
         flat = jax.tree.map(lambda x: x.reshape((-1,) + x.shape[2:]), batches)
         return jax.lax.scan(step, jnp.zeros(()), flat)[0]
 
@@ -151,7 +152,7 @@ def profile_iteration(task: str = "pyflags", horizon: int = 512, hidden: tuple[i
         def step(acc, obs):
             loss = lambda w: tower(w[0], obs).sum() + tower(w[1], obs).sum()
             g = jax.grad(loss)(weights)
-            return acc + optax_norm(g), None
+            return acc + optax.tree.norm(g), None
         return jax.lax.scan(step, jnp.zeros(()), batches["obs"].reshape((-1, mb, obs_size)))[0]
 
     widths = lambda out: (obs_size, *hidden, out)
@@ -219,9 +220,6 @@ def profile_iteration(task: str = "pyflags", horizon: int = 512, hidden: tuple[i
             "donation_speedup": chained["kept"] / chained["donated"],
             "phases": phases}
 
-
-def optax_norm(tree) -> jax.Array:
-    return jnp.sqrt(sum(jnp.vdot(x, x) for x in jax.tree.leaves(tree)))
 
 
 INDENT = {"policy forward", "SGD forward + backward", "SGD minibatch gather", "env step"}
