@@ -27,9 +27,12 @@ play: $(STAMP)
 	$(BIN)/jaxphase play --horizon 2000 --seed 0 --video runs/play.mp4
 
 # -n 2: both cores (pytest-xdist). The persistent compilation cache lets the many tests (and their child
-# processes) that compile the same small programs compile them once: 434 s -> 294 s on six test files.
+# processes) that compile the same small programs compile them once: 434 s -> 294 s on six test files. Every
+# program is cached, not only those over JAX's default 1 s of compile: the whole suite 1,120 s -> 1,077 s
+# (2026-12-25, docs/benchmarks.md).
 test: $(STAMP)
 	JAX_COMPILATION_CACHE_DIR=$${JAX_COMPILATION_CACHE_DIR:-$(CURDIR)/.pytest_cache/jax-compilation} \
+	JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=$${JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS:-0} \
 	$(BIN)/python -m pytest -q -n 2 --dist loadscope --durations=30 --nbmake tests notebooks
 
 bench: $(STAMP)

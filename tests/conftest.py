@@ -1,20 +1,87 @@
 """Suite-wide setup that must happen before any test imports JAX.
 
 Compile time is most of this suite's time on 2 cores (smoke-size programs run for milliseconds and compile for
-seconds), so tests compile without LLVM's expensive passes: 224 s -> 186 s of CPU on the compile-bound
-curriculum-rows test (tests/test_reproduce.py). LLVM at -O0 as well would halve it (123 s), but it changes
-float32 rounding: two bit-for-bit tests (test_pyflags_actions' unit actions, test_fetch_env's MJX precision)
-failed under it, measured on a clean clone, so it is not used. Child processes inherit the flag; the
-golden-metrics runs (tests/golden) and the execution-heavy MJX batch child (fetch_support) drop it and compile
-as users do. `JAXPHASE_TEST_FULL_OPT=1` turns it off.
+seconds: 95% of the in-process time of test_temporal_phasing + test_reward_phasing, JAXPHASE_TEST_COMPILE_REPORT
+below), so tests compile with LLVM at -O0 and without its expensive passes. Measured on 2026-12-25, the whole
+suite on this 2-core machine (`make test`'s command, a fresh compilation cache): 1,779 s with the expensive passes
+off alone, 1,120 s with -O0 as well; the execution-heavy tests barely moved (the 800k-step PPO test 48 s -> 51 s).
+
+-O0 rounds some float32 results differently from the optimised program users run (no fused multiply-adds).
+Properties of the optimised program itself (two different programs equal bit for bit) are marked
+`@pytest.mark.full_opt`: such a test runs in a child pytest process that compiles as users do. The golden-metrics
+runs (tests/golden) and the execution-heavy MJX batch child (fetch_support) drop the flags as well.
+`JAXPHASE_TEST_FULL_OPT=1` runs the whole suite at full optimisation.
 """
 
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 
-FAST_COMPILE_FLAGS = ("--xla_llvm_disable_expensive_passes=true",)
+import pytest
 
-if os.environ.get("JAXPHASE_TEST_FULL_OPT") != "1":
+FAST_COMPILE_FLAGS = ("--xla_llvm_disable_expensive_passes=true", "--xla_backend_optimization_level=0")
+FULL_OPT = os.environ.get("JAXPHASE_TEST_FULL_OPT") == "1"
+
+if not FULL_OPT:
     _flags = os.environ.get("XLA_FLAGS", "").split()
     os.environ["XLA_FLAGS"] = " ".join(_flags + [f for f in FAST_COMPILE_FLAGS if f not in _flags])
+
+
+def full_opt_env(environ: dict) -> dict:
+    """`environ` for a child that compiles as users do: the suite's fast-compile flags removed."""
+    env = {**environ, "JAXPHASE_TEST_FULL_OPT": "1"}
+    flags = [f for f in env.pop("XLA_FLAGS", "").split() if f not in FAST_COMPILE_FLAGS]
+    if flags:
+        env["XLA_FLAGS"] = " ".join(flags)
+    return env
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_pyfunc_call(pyfuncitem):
+    """A `full_opt` test, in a fast-compile suite, runs as one child pytest of its own node id."""
+    if FULL_OPT or pyfuncitem.get_closest_marker("full_opt") is None:
+        return None
+    root = str(pyfuncitem.config.rootpath)
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           pyfuncitem.nodeid], cwd=root, env=full_opt_env(dict(os.environ)), capture_output=True,
+                          text=True, timeout=900)
+    assert done.returncode == 0, f"{pyfuncitem.nodeid} at full optimisation:\n{done.stdout[-4000:]}{done.stderr[-2000:]}"
+    return True
+
+
+# `JAXPHASE_TEST_COMPILE_REPORT=DIR`: each worker writes DIR/<worker>.tsv, one line a test: its seconds spent
+# tracing, lowering and compiling JAX programs in this process (child processes are not counted), to tell a
+# compile-bound test from an execution-bound one when trading size for time.
+_REPORT_DIR = os.environ.get("JAXPHASE_TEST_COMPILE_REPORT")
+if _REPORT_DIR:
+    import time
+
+    import pytest
+
+    _compile_s: dict[str, float] = {}
+    _current = ["<collection>"]
+
+    def _listen(event: str, duration: float, **_) -> None:
+        if event.startswith("/jax/core/compile/"):
+            _compile_s[_current[0]] = _compile_s.get(_current[0], 0.0) + duration
+
+    import jax.monitoring
+
+    jax.monitoring.register_event_duration_secs_listener(_listen)
+    _wall_s: dict[str, float] = {}
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_protocol(item, nextitem):
+        _current[0] = item.nodeid
+        start = time.perf_counter()
+        yield
+        _wall_s[item.nodeid] = time.perf_counter() - start
+
+    def pytest_sessionfinish(session):
+        worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
+        os.makedirs(_REPORT_DIR, exist_ok=True)
+        with open(os.path.join(_REPORT_DIR, f"{worker}.tsv"), "w") as f:
+            for node, wall in sorted(_wall_s.items(), key=lambda kv: -kv[1]):
+                f.write(f"{wall:.2f}\t{_compile_s.get(node, 0.0):.2f}\t{node}\n")

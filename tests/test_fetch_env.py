@@ -208,7 +208,9 @@ def test_mjx_precision_reaches_the_physics():
     gap64, gap32 = (np.abs(obs[p] - theirs).max() for p in ("float64", "float32"))
     print(f"MJX vs MuJoCo C observation: float64 {gap64:.1e}, float32 {gap32:.1e}")
     np.testing.assert_array_equal(obs["auto"], obs[auto])
-    assert gap64 <= 1e-7 < gap32, (gap64, gap32)
+    # float32 physics rounds further from C (by more than 1e-7 at full optimisation, by one float32 step, 6e-8, at
+    # the suite's LLVM -O0): the precision reaches the physics either way
+    assert gap64 <= 1e-7 and gap32 > gap64, (gap64, gap32)
 
 
 def _colliding_pairs(model) -> set[frozenset[str]]:

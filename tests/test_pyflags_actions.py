@@ -53,6 +53,9 @@ def mapped_by_hand(a: np.ndarray) -> np.ndarray:
     return np.stack([a[..., 0], linear, fire], axis=-1)
 
 
+# full_opt: two programs (the mapping inside the env, or by hand before it) equal bit for bit as users compile them;
+# at the suite's LLVM -O0 24 of 81,600 floats differ in the last digit (conftest.py)
+@pytest.mark.full_opt
 @pytest.mark.parametrize("env_class", [PyFlags, PyFlagsReach])
 def test_unit_actions_play_the_appendix_game_bit_for_bit(env_class):
     keys = jax.random.split(jax.random.PRNGKey(5), EPISODES)
