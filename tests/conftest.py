@@ -6,7 +6,7 @@ below), so tests compile with LLVM at -O0 and without its expensive passes. Meas
 suite on this 2-core machine (`make test`'s command, a fresh compilation cache): 1,779 s with the expensive passes
 off alone, 1,120 s with -O0 as well; the execution-heavy tests barely moved (the 800k-step PPO test 48 s -> 51 s).
 
--O0 rounds some float32 results differently from the optimised program users run (no fused multiply-adds).
+-O0 rounds some float32 results differently from the optimised program users run.
 Properties of the optimised program itself (two different programs equal bit for bit) are marked
 `@pytest.mark.full_opt`: such a test runs in a child pytest process that compiles as users do. The golden-metrics
 runs (tests/golden) and the execution-heavy MJX batch child (fetch_support) drop the flags as well.
@@ -57,8 +57,6 @@ def pytest_pyfunc_call(pyfuncitem):
 _REPORT_DIR = os.environ.get("JAXPHASE_TEST_COMPILE_REPORT")
 if _REPORT_DIR:
     import time
-
-    import pytest
 
     _compile_s: dict[str, float] = {}
     _current = ["<collection>"]

@@ -4,6 +4,9 @@ in a child that compiles as users do."""
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -25,3 +28,13 @@ def test_the_child_environment_keeps_the_other_flags():
     env = full_opt_env({"XLA_FLAGS": " ".join(("--xla_cpu_x=1",) + FAST_COMPILE_FLAGS), "HOME": "/h"})
     assert env == {"XLA_FLAGS": "--xla_cpu_x=1", "HOME": "/h", "JAXPHASE_TEST_FULL_OPT": "1"}
     assert "XLA_FLAGS" not in full_opt_env({"XLA_FLAGS": " ".join(FAST_COMPILE_FLAGS)})
+
+
+def test_the_compile_report_names_each_test_with_its_compile_seconds(tmp_path):
+    node = "tests/test_permutation.py::test_equals_jax_random_permutation[2]"
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", node],
+                          cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "JAXPHASE_TEST_COMPILE_REPORT": str(tmp_path)})
+    assert done.returncode == 0, done.stdout[-2000:]
+    wall, compile_s, name = (tmp_path / "main.tsv").read_text().splitlines()[0].split("\t")
+    assert name == node and float(compile_s) > 0.0 and float(wall) > 0.0
