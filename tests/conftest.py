@@ -30,8 +30,10 @@ if not FULL_OPT:
 
 
 def full_opt_env(environ: dict) -> dict:
-    """`environ` for a child that compiles as users do: the suite's fast-compile flags removed."""
-    env = {**environ, "JAXPHASE_TEST_FULL_OPT": "1"}
+    """`environ` for a child that compiles as users do: the suite's fast-compile flags removed, and no xdist
+    worker's variables (the child is a plain pytest run)."""
+    env = {k: v for k, v in environ.items() if not k.startswith("PYTEST_XDIST")}
+    env["JAXPHASE_TEST_FULL_OPT"] = "1"
     flags = [f for f in env.pop("XLA_FLAGS", "").split() if f not in FAST_COMPILE_FLAGS]
     if flags:
         env["XLA_FLAGS"] = " ".join(flags)

@@ -25,7 +25,8 @@ def test_a_full_opt_test_runs_in_a_process_without_them():
 
 
 def test_the_child_environment_keeps_the_other_flags():
-    env = full_opt_env({"XLA_FLAGS": " ".join(("--xla_cpu_x=1",) + FAST_COMPILE_FLAGS), "HOME": "/h"})
+    env = full_opt_env({"XLA_FLAGS": " ".join(("--xla_cpu_x=1",) + FAST_COMPILE_FLAGS), "HOME": "/h",
+                        "PYTEST_XDIST_WORKER": "gw0"})
     assert env == {"XLA_FLAGS": "--xla_cpu_x=1", "HOME": "/h", "JAXPHASE_TEST_FULL_OPT": "1"}
     assert "XLA_FLAGS" not in full_opt_env({"XLA_FLAGS": " ".join(FAST_COMPILE_FLAGS)})
 
@@ -34,7 +35,8 @@ def test_the_compile_report_names_each_test_with_its_compile_seconds(tmp_path):
     node = "tests/test_permutation.py::test_equals_jax_random_permutation[2]"
     done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", node],
                           cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "JAXPHASE_TEST_COMPILE_REPORT": str(tmp_path)})
+                          env={**{k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")},
+                               "JAXPHASE_TEST_COMPILE_REPORT": str(tmp_path)})  # a plain run: DIR/main.tsv
     assert done.returncode == 0, done.stdout[-2000:]
     wall, compile_s, name = (tmp_path / "main.tsv").read_text().splitlines()[0].split("\t")
     assert name == node and float(compile_s) > 0.0 and float(wall) > 0.0
