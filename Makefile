@@ -29,7 +29,7 @@ play: $(STAMP)
 # -n 2: both cores (pytest-xdist). The persistent compilation cache lets the many tests (and their child
 # processes) that compile the same small programs compile them once: 434 s -> 294 s on six test files. Every
 # program is cached, not only those over JAX's default 1 s of compile: the whole suite 1,120 s -> 1,077 s
-# (2026-12-25, docs/benchmarks.md).
+# (2026-12-25, docs/benchmarks.md; the second run also had the full_opt children, which cost about 20 s).
 test: $(STAMP)
 	JAX_COMPILATION_CACHE_DIR=$${JAX_COMPILATION_CACHE_DIR:-$(CURDIR)/.pytest_cache/jax-compilation} \
 	JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=$${JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS:-0} \

@@ -29,11 +29,14 @@ if not FULL_OPT:
     os.environ["XLA_FLAGS"] = " ".join(_flags + [f for f in FAST_COMPILE_FLAGS if f not in _flags])
 
 
+def plain_env(environ: dict) -> dict:
+    """`environ` for a child pytest run of its own: no xdist worker's variables."""
+    return {k: v for k, v in environ.items() if not k.startswith("PYTEST_XDIST")}
+
+
 def full_opt_env(environ: dict) -> dict:
-    """`environ` for a child that compiles as users do: the suite's fast-compile flags removed, and no xdist
-    worker's variables (the child is a plain pytest run)."""
-    env = {k: v for k, v in environ.items() if not k.startswith("PYTEST_XDIST")}
-    env["JAXPHASE_TEST_FULL_OPT"] = "1"
+    """`environ` for a child that compiles as users do: a plain run, the suite's fast-compile flags removed."""
+    env = {**plain_env(environ), "JAXPHASE_TEST_FULL_OPT": "1"}
     flags = [f for f in env.pop("XLA_FLAGS", "").split() if f not in FAST_COMPILE_FLAGS]
     if flags:
         env["XLA_FLAGS"] = " ".join(flags)

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import FAST_COMPILE_FLAGS, FULL_OPT, full_opt_env
+from conftest import FAST_COMPILE_FLAGS, FULL_OPT, full_opt_env, plain_env
 
 
 def test_the_suite_compiles_with_the_fast_flags_unless_told_not_to():
@@ -35,8 +35,7 @@ def test_the_compile_report_names_each_test_with_its_compile_seconds(tmp_path):
     node = "tests/test_permutation.py::test_equals_jax_random_permutation[2]"
     done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", node],
                           cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True, timeout=300,
-                          env={**{k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")},
-                               "JAXPHASE_TEST_COMPILE_REPORT": str(tmp_path)})  # a plain run: DIR/main.tsv
+                          env={**plain_env(dict(os.environ)), "JAXPHASE_TEST_COMPILE_REPORT": str(tmp_path)})
     assert done.returncode == 0, done.stdout[-2000:]
     wall, compile_s, name = (tmp_path / "main.tsv").read_text().splitlines()[0].split("\t")
     assert name == node and float(compile_s) > 0.0 and float(wall) > 0.0
