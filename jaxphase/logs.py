@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,22 @@ COLUMNS = ("iteration", "env_steps", "seed", "episode_return", "episode_score", 
            "wall_s")
 
 
+def summary_writer_class() -> type:
+    """tensorboardX's SummaryWriter, imported without torch. tensorboardX imports torch whenever it is installed
+    (the dev extra installs it, for Stable-Baselines3) only to accept torch tensors; we log Python floats, and
+    the import costs every training process about 2 s (`python -X importtime`). Where torch is already imported
+    (a user's SB3 session) tensorboardX sees it as usual."""
+    if "tensorboardX" in sys.modules or "torch" in sys.modules:
+        from tensorboardX import SummaryWriter
+        return SummaryWriter
+    sys.modules["torch"] = None  # `import torch` raises ImportError while this is set
+    try:
+        from tensorboardX import SummaryWriter
+    finally:
+        del sys.modules["torch"]
+    return SummaryWriter
+
+
 class RunLog:
     def __init__(self, out: Path, resume: bool, extra_columns: tuple[str, ...] = ()):
         """`extra_columns`: metrics of a method of your own (`MethodRecord.log_metrics`), logged before wall_s."""
@@ -33,9 +50,7 @@ class RunLog:
         self._csv = csv.DictWriter(self._file, fieldnames=self.columns)
         if fresh:
             self._csv.writeheader()
-        from tensorboardX import SummaryWriter
-
-        self._tb = SummaryWriter(str(out / "tb"))
+        self._tb = summary_writer_class()(str(out / "tb"))
 
     def truncate_after(self, iteration: int) -> float:
         """Drop rows past `iteration` (written after the checkpoint we resume from); returns the kept rows'

@@ -38,12 +38,17 @@ CFG = config_from_dict(TINY)  # 6 iterations = 3 chunks, a checkpoint after each
 TIMING = ("wall_s",)
 
 
+KEPT_JAX = ("JAX_COMPILATION_CACHE_DIR", "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS")  # the suite's cache
+
+
 def _child_env(extra: dict | None = None) -> dict:
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "SLURM_"))}
-    # the child's device count comes from --devices (or `extra`), not from whatever this process was given
-    env["XLA_FLAGS"] = " ".join(f for f in env.get("XLA_FLAGS", "").split()
-                                if not f.startswith("--xla_force_host_platform_device_count"))
-    env.update(extra or {})
+    """No JAX settings of this process's (a coordinator, a process count), except its compilation cache; its
+    XLA flags (the suite's fast compile) less the device count, which comes from --devices or `extra`."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "SLURM_")) or k in KEPT_JAX}
+    flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith("--xla_force_host_platform_device_count")]
+    extra = dict(extra or {})
+    env["XLA_FLAGS"] = " ".join(flags + extra.pop("XLA_FLAGS", "").split())
+    env.update(extra)
     return env
 
 
