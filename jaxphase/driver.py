@@ -68,6 +68,10 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     if init_from is not None and method_record.is_off_policy(cfg.method):
         raise ConfigError(f"--init-from: not available for method={cfg.method} (it starts from its demonstration "
                           f"buffer); train it from scratch")
+    if init_from is not None:  # a source it cannot start from is refused before any work (demonstrations, compiles)
+        from jaxphase.stages import check_init_from
+
+        check_init_from(cfg, init_from)
     mesh = sharding.make_mesh(cfg)
     if primary:
         out.mkdir(parents=True, exist_ok=True)

@@ -32,14 +32,7 @@ def load_run(run: str | Path) -> tuple[TrainConfig, Any, int]:
     from jaxphase.runs import restore_latest, run_demonstrations
 
     run = Path(run)
-    cfg_path = run / "config.yaml"
-    if not cfg_path.is_file():
-        raise ConfigError(f"--init-from {str(run)!r}: not a run directory (no config.yaml); give the --out of "
-                          f"`jaxphase train` or `jaxphase pretrain`")
-    try:
-        cfg = config_from_dict(yaml.safe_load(cfg_path.read_text()))
-    except ConfigError as err:
-        raise ConfigError(f"--init-from {cfg_path}: {err}") from None
+    cfg = run_config(run)
     trainer = make_train(cfg, demonstrations=run_demonstrations(cfg, run))
     try:
         restored = restore_latest(run, cfg, trainer)
@@ -49,6 +42,25 @@ def load_run(run: str | Path) -> tuple[TrainConfig, Any, int]:
         raise ConfigError(f"--init-from {str(run)!r}: no checkpoint in {run / 'checkpoints'}")
     step, state = restored
     return cfg, state, step
+
+
+def run_config(run: str | Path) -> TrainConfig:
+    """The config a run directory was trained with (its config.yaml); ConfigError in one line if it has none."""
+    run = Path(run)
+    cfg_path = run / "config.yaml"
+    if not cfg_path.is_file():
+        raise ConfigError(f"--init-from {str(run)!r}: not a run directory (no config.yaml); give the --out of "
+                          f"`jaxphase train` or `jaxphase pretrain`")
+    try:
+        return config_from_dict(yaml.safe_load(cfg_path.read_text()))
+    except ConfigError as err:
+        raise ConfigError(f"--init-from {cfg_path}: {err}") from None
+
+
+def check_init_from(cfg: TrainConfig, run: str | Path) -> None:
+    """Refuse an --init-from source that `cfg` cannot start from (no run there, another env, network, method
+    head, env count or seed count), from its config alone: before the new run builds or compiles anything."""
+    _check_compatible(run_config(run), cfg, Path(run))
 
 
 def _check_compatible(src: TrainConfig, dst: TrainConfig, run: Path) -> None:

@@ -12,6 +12,7 @@ import envs  # noqa: F401  (registers the ids)
 from envs.gymnasium_bridge import JaxVectorEnv
 from envs.pyflags import PyFlagsConfig, PyFlagsReach
 from envs.registration import DEPRECATED_IDS, JAX_ENVS, REFERENCE_ENVS
+from jaxphase.bench.sb3_logging import without_log_folder
 
 
 def test_every_env_has_a_registered_id():
@@ -116,6 +117,7 @@ def test_sb3_ppo_runs_on_the_vector_view():
     venv = VecMonitor(SB3VecEnv.from_name("pyflags-reach", num_envs=4, horizon=16))
     model = sb3.PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=2, seed=0, verbose=0,
                     policy_kwargs={"net_arch": [32, 32]})
+    without_log_folder(model)  # SB3 makes an empty /tmp/SB3-<date> folder otherwise
     model.learn(total_timesteps=4 * 32 * 3)
     assert model.num_timesteps == 4 * 32 * 3
     lengths = [e["l"] for e in model.ep_info_buffer]
@@ -193,6 +195,7 @@ def test_sb3_ddpg_with_her_replay_buffer_trains_on_our_fetch(fetch_goal_env):
                  replay_buffer_kwargs={"n_sampled_goal": 4, "goal_selection_strategy": "future"},
                  learning_starts=100, batch_size=32, buffer_size=2000, policy_kwargs={"net_arch": [32, 32]},
                  train_freq=50, gradient_steps=4, seed=0, verbose=0)
+    without_log_folder(model)
     model.learn(total_timesteps=200)
     assert model.replay_buffer.size() > 0 and model.num_timesteps == 200
     sample = model.replay_buffer.sample(16)
@@ -200,8 +203,12 @@ def test_sb3_ddpg_with_her_replay_buffer_trains_on_our_fetch(fetch_goal_env):
     assert np.isin(sample.rewards.cpu().numpy(), [-1.0, 0.0]).all()
 
 
-def test_bench_sb3_her_measures_both_envs_side_by_side(monkeypatch):
+def test_bench_sb3_her_measures_both_envs_side_by_side(monkeypatch, tmp_path):
+    import tempfile
+
     from jaxphase.bench import sb3_her
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3 would make its log folders
 
     monkeypatch.setattr(sb3_her, "SETTINGS", {**sb3_her.SETTINGS, "buffer_size": 2000, "learning_starts": 50,
                                               "batch_size": 16, "policy_kwargs": {"net_arch": [16]}})
@@ -209,3 +216,4 @@ def test_bench_sb3_her_measures_both_envs_side_by_side(monkeypatch):
     assert result["ours"]["steps"] == result["gymnasium_robotics"]["steps"] == 60
     assert result["ratio"] == pytest.approx(result["ours"]["steps_per_s"] / result["gymnasium_robotics"]["steps_per_s"])
     assert "ratio ours / gymnasium-robotics" in sb3_her.format_table(result)
+    assert list(tmp_path.iterdir()) == []  # the bench leaves no empty SB3-<date> folders behind

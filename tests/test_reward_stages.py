@@ -78,6 +78,8 @@ def test_init_from_refuses_other_envs_networks_and_non_runs_in_one_line(tmp_path
     code = main(["train", "configs/fetch-slide/reward_cpu.yaml", "--quiet", "--out", str(tmp_path / "y"),
                  "--init-from", str(tmp_path)])
     assert code == 2 and "not a run directory" in capsys.readouterr().err
+    # refused from the configs alone, before the new run made its directory, demonstrations or programs
+    assert not any((tmp_path / d).exists() for d in ("dst", "x", "y"))
 
 
 # --- the warm start -----------------------------------------------------------------------------------------

@@ -42,6 +42,8 @@ import statistics
 import time
 from typing import Callable
 
+from jaxphase.bench.sb3_logging import without_log_folder
+
 HORIZON = 50
 NUM_ENVS = 2
 UPDATES = 40
@@ -243,6 +245,7 @@ def _sb3(steps: int, profile: bool, say: Callable) -> dict | None:
                  gamma=0.98, train_freq=(HORIZON, "step"), gradient_steps=UPDATES,
                  action_noise=NormalActionNoise(np.zeros(ACTION), 0.1 * np.ones(ACTION)),
                  policy_kwargs=dict(net_arch=list(HIDDEN)), seed=0, verbose=0)
+    without_log_folder(model)
     peak = torch_matmul_peak() if profile else None  # on the threads SB3 trains with, just before it does
     t = time.perf_counter()
     model.learn(total_timesteps=steps)

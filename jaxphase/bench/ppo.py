@@ -26,6 +26,7 @@ import numpy as np
 from envs.registration import make_jax_env
 from jaxphase.config import config_from_dict
 from jaxphase.onpolicy.train import make_train
+from jaxphase.bench.sb3_logging import without_log_folder
 
 
 def matmul_peak(n: int = 2048, repeats: int = 5) -> float:
@@ -154,6 +155,7 @@ def _sb3(task: str, view: str, steps: int, horizon: int, hidden: tuple[int, ...]
     model = PPO("MlpPolicy", norm, n_steps=unroll, batch_size=num_envs * unroll // minibatches, n_epochs=epochs,
                 ent_coef=0.01, learning_rate=3e-4, gamma=0.99, gae_lambda=0.95, clip_range=0.2, seed=0, verbose=0,
                 policy_kwargs={"net_arch": {"pi": list(hidden), "vf": list(hidden)}, "activation_fn": torch.nn.Tanh})
+    without_log_folder(model)
     t = time.perf_counter()
     model.learn(total_timesteps=steps)
     sps = steps / (time.perf_counter() - t)

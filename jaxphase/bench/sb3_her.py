@@ -16,6 +16,8 @@ import io
 import time
 from typing import Callable
 
+from jaxphase.bench.sb3_logging import without_log_folder
+
 SETTINGS = {"batch_size": 256, "learning_starts": 1000, "train_freq": 1, "gradient_steps": 1, "seed": 0,
             "policy_kwargs": {"net_arch": [256, 256, 256]}, "buffer_size": 1_000_000,
             "replay_buffer_kwargs": {"n_sampled_goal": 4, "goal_selection_strategy": "future"}}
@@ -45,7 +47,7 @@ def steps_per_second(make_env: Callable, steps: int) -> dict:
     from stable_baselines3 import DDPG, HerReplayBuffer
 
     env = make_env()
-    model = DDPG("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, verbose=0, **SETTINGS)
+    model = without_log_folder(DDPG("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, verbose=0, **SETTINGS))
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps)
     wall = time.perf_counter() - t0

@@ -23,6 +23,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -150,27 +151,29 @@ ACTION_MODES = ("sampled", "mean", "mean-steering", "mean-fire", "mean-steering-
 
 
 def policy_episode_scores(run: Path, cfg: TrainConfig, episodes: int, seed: int = 54321,
-                          actions: str = "sampled") -> np.ndarray:
+                          actions: str = "sampled", trainer: Any = None) -> np.ndarray:
     """(seeds, episodes) game scores of each seed's final policy alone (beta = 1). `actions`: "sampled" as in
     training (the reported score), "mean" the most likely action, "mean-steering" / "mean-fire" the most likely
     value of those dims and the others sampled (where the policy's noise costs), and the most likely action
     with the rule player's fire or steering put in (which of the policy's decisions costs most; PyFlags only;
-    benchmarks/policy_noise.py)."""
-    evaluator = PolicyEvaluator(cfg, episodes, seed, actions)
+    benchmarks/policy_noise.py). `trainer`: the run's `make_trainer(cfg)` where the caller has one."""
+    evaluator = PolicyEvaluator(cfg, episodes, seed, actions, trainer)
     return evaluator.scores(evaluator.restore(run))
 
 
 class PolicyEvaluator:
     """Each seed's policy alone (beta = 1) on `episodes` episodes of the training protocol, from a run's
-    checkpoints: compiled once, then applied to any checkpoint of the run (`restore(run, step)`)."""
+    checkpoints: compiled once, then applied to any checkpoint of the run (`restore(run, step)`). `trainer`:
+    `make_trainer(cfg)`, made here when not given (one trainer can serve several evaluators of a run)."""
 
-    def __init__(self, cfg: TrainConfig, episodes: int, seed: int = 54321, actions: str = "sampled"):
+    def __init__(self, cfg: TrainConfig, episodes: int, seed: int = 54321, actions: str = "sampled",
+                 trainer: Any = None):
         if actions not in ACTION_MODES:
             raise ValueError(f"actions must be one of {', '.join(ACTION_MODES)}, got {actions!r}")
         from jaxphase.runs import make_trainer, seed_keys
 
         self.cfg = cfg
-        self.trainer = trainer = make_trainer(cfg)
+        self.trainer = trainer = make_trainer(cfg) if trainer is None else trainer
         self.like = jax.eval_shape(trainer.init_seeds, seed_keys(0, cfg.run.seeds))
         self.offpolicy = not trainer.stochastic_policy  # the off-policy learners' actor: played as it is
         keys = jax.random.split(jax.random.PRNGKey(seed), episodes)
@@ -233,7 +236,7 @@ def evaluation_points(steps: list[int], points: int) -> list[int]:
 
 
 def policy_scores_over_training(run: Path, cfg: TrainConfig, episodes: int, points: int = 8,
-                                seed: int = 54321) -> dict:
+                                seed: int = 54321, trainer: Any = None) -> dict:
     """The policy alone at up to `points` checkpoints on the way (checkpoint 0 is a warm start where the run
     has one): {"env_steps": [...], "score_per_seed": [[...] per point]}."""
     from jaxphase.checkpoint import Checkpoints
@@ -241,7 +244,7 @@ def policy_scores_over_training(run: Path, cfg: TrainConfig, episodes: int, poin
     ckpts = Checkpoints(Path(run) / "checkpoints", keep=1000)
     steps = ckpts.steps()
     ckpts.close()
-    evaluator = PolicyEvaluator(cfg, episodes, seed)
+    evaluator = PolicyEvaluator(cfg, episodes, seed, trainer=trainer)
     per_chunk = cfg.run.chunk_iterations * cfg.steps_per_iteration  # the driver trains whole chunks
     chosen = evaluation_points(steps, points)
     scores = [evaluator.scores(evaluator.restore(run, c)).mean(axis=1).tolist() for c in chosen]
@@ -453,6 +456,7 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
     file there is refused before any training unless `force`)."""
     from jaxphase.driver import run_training
     from jaxphase.evaluate import rule_score
+    from jaxphase.runs import make_trainer, run_demonstrations
 
     if scale not in SCALES:
         raise ConfigError(f"--scale {scale!r}: allowed {', '.join(SCALES)}")
@@ -500,9 +504,11 @@ def reproduce_pyflags_temporal(scale: str = "cpu", seeds: int = 4, out: str | Pa
         curves[m] = episode_curves(metrics)
         finals = [final_window(c) for c in curves[m]]
         betas = [float(c["beta"][-1]) for c in curves[m]]
-        alone_scores = policy_episode_scores(run, cfg, eval_episodes)
+        # one trainer for both measurements (its demonstrations, where it has any, are the run's own)
+        trainer = make_trainer(cfg, demonstrations=run_demonstrations(cfg, run))
+        alone_scores = policy_episode_scores(run, cfg, eval_episodes, trainer=trainer)
         alone = [float(x) for x in alone_scores.mean(axis=1)]
-        on_the_way = policy_scores_over_training(run, cfg, point_episodes, points)
+        on_the_way = policy_scores_over_training(run, cfg, point_episodes, points, trainer=trainer)
         reach = steps_to_level(on_the_way, demo_mean)
         training = [training_score(c) for c in curves[m]]
         below = [share_below(c, demo_mean, protocol.temporal.window) for c in curves[m]]
