@@ -1,12 +1,12 @@
-"""PPO learns: the pyflags-reach preset reaches a success rate of at least 0.9 within its 1.2M-step budget.
+"""PPO learns: the pyflags-reach preset reaches a success rate of at least 0.9 within its 800k-step budget.
 (Brax's own trainers on our envs: tests/test_brax_trainers.py.)
 """
 
 from __future__ import annotations
 
-
 import jax
 import numpy as np
+import pytest
 
 from jaxphase.config import load_config
 from jaxphase.driver import run_training
@@ -14,6 +14,9 @@ from jaxphase.evaluate import evaluate, evaluate_policy
 from jaxphase.onpolicy.train import make_train
 
 
+# full_opt: 800k env steps of execution, which the optimised program runs faster than the suite's -O0 one
+# (51 s -> 40 s measured in place, 2026-12-25); the budget is also checked as users compile it
+@pytest.mark.full_opt
 def test_ppo_solves_pyflags_reach_within_budget(tmp_path):
     cfg = load_config("configs/pyflags-reach/ppo.yaml")
     assert cfg.ppo.total_steps == 800_000  # the stated budget
