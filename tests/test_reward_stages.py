@@ -38,40 +38,47 @@ def _cfg(**sections):
 
 
 # --- chained stages ---------------------------------------------------------------------------------------
-def test_init_from_restores_every_part_n_plus_m_equals_n_then_m(tmp_path):
+@pytest.fixture(scope="module")
+def chained(tmp_path_factory):
+    """Runs of TINY (Fetch on MuJoCo C, whose programs JAX's persistent cache never keeps: each run compiles):
+    3 iterations in one run, 2 iterations ("first"), then 1 more from it with --init-from ("second")."""
+    root = tmp_path_factory.mktemp("chained")
+    batch = 32
+    full = run_training(_cfg(ppo={"total_steps": 3 * batch}), root / "full", show_progress=False)
+    run_training(_cfg(ppo={"total_steps": 2 * batch}), root / "first", show_progress=False)
+    run_training(_cfg(ppo={"total_steps": 1 * batch}), root / "second", show_progress=False, init_from=root / "first")
+    assert full.iterations == 3
+    return root
+
+
+def test_init_from_restores_every_part_n_plus_m_equals_n_then_m(chained, tmp_path):
     """3 iterations in one run = 2 iterations, then 1 more with --init-from (the schedule does not move:
     update_every 1000), bit for bit: parameters, optimiser, observation statistics, discriminator, env states."""
     batch = 32
-    full = run_training(_cfg(ppo={"total_steps": 3 * batch}), tmp_path / "full", show_progress=False)
-    run_training(_cfg(ppo={"total_steps": 2 * batch}), tmp_path / "first", show_progress=False)
-    run_training(_cfg(ppo={"total_steps": 1 * batch}), tmp_path / "second", show_progress=False,
-                 init_from=tmp_path / "first")
-    assert full.iterations == 3
-    _, a, _ = load_run(tmp_path / "full")
-    _, b, _ = load_run(tmp_path / "second")
+    _, a, _ = load_run(chained / "full")
+    _, b, _ = load_run(chained / "second")
     for part in ("params", "opt_state", "obs_stats", "env_state", "rng"):
         for x, y in zip(jax.tree.leaves(getattr(a, part)), jax.tree.leaves(getattr(b, part))):
             np.testing.assert_array_equal(np.asarray(x), np.asarray(y), err_msg=part)
     for x, y in zip(jax.tree.leaves((a.schedule.disc_params, a.schedule.disc_opt_state)),
                     jax.tree.leaves((b.schedule.disc_params, b.schedule.disc_opt_state))):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
-    note = json.loads((tmp_path / "second" / "init_from.json").read_text())
+    note = json.loads((chained / "second" / "init_from.json").read_text())
     assert note["checkpoint"] == 2 and "disc_params" in note["taken"]
     # The new config's schedule: a later stage starting at w = 0.55 (the authors' chain) starts there.
     run_training(_cfg(ppo={"total_steps": batch}, reward={"w_init": 0.55}), tmp_path / "third",
-                 show_progress=False, init_from=tmp_path / "second")
+                 show_progress=False, init_from=chained / "second")
     _, c, _ = load_run(tmp_path / "third")
     w = 1.0 - np.asarray(jax.vmap(lambda s: phase.beta(s, RewardConfig(w_init=0.55)))(c.schedule.phase))
     np.testing.assert_allclose(w, 0.55, atol=1e-6)
 
 
-def test_init_from_refuses_other_envs_networks_and_non_runs_in_one_line(tmp_path, capsys):
-    run_training(_cfg(ppo={"total_steps": 32}), tmp_path / "src", show_progress=False)
+def test_init_from_refuses_other_envs_networks_and_non_runs_in_one_line(chained, tmp_path, capsys):
+    src = chained / "first"  # a run of TINY
     with pytest.raises(ConfigError, match="network"):
-        run_training(_cfg(network={"hidden": [8, 8]}), tmp_path / "dst", show_progress=False,
-                     init_from=tmp_path / "src")
+        run_training(_cfg(network={"hidden": [8, 8]}), tmp_path / "dst", show_progress=False, init_from=src)
     code = main(["train", "configs/fetch-slide/reward_cpu.yaml", "--quiet", "--out", str(tmp_path / "x"),
-                 "--init-from", str(tmp_path / "src")])
+                 "--init-from", str(src)])
     err = capsys.readouterr().err
     assert code == 2 and "trained on env 'fetch-pick-and-place'" in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1

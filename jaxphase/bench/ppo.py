@@ -24,9 +24,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from envs.registration import make_jax_env
+from jaxphase.bench.sb3_logging import without_log_folder
 from jaxphase.config import config_from_dict
 from jaxphase.onpolicy.train import make_train
-from jaxphase.bench.sb3_logging import without_log_folder
 
 
 def matmul_peak(n: int = 2048, repeats: int = 5) -> float:
