@@ -58,7 +58,8 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     primary = multihost.is_primary()  # process 0 writes every file; the others train their shards
     out = Path(out)
     stored = out / "config.yaml"
-    if not resume and (out / "checkpoints").is_dir() and any((out / "checkpoints").iterdir()):
+    has_checkpoints = (out / "checkpoints").is_dir() and any((out / "checkpoints").iterdir())
+    if not resume and has_checkpoints:
         raise ConfigError(f"--out {out} already holds a run with checkpoints: add --resume to continue it, "
                           f"or choose another --out")
     if resume and stored.exists():
@@ -68,7 +69,9 @@ def run_training(cfg: TrainConfig, out: str | Path, resume: bool = False, show_p
     if init_from is not None and method_record.is_off_policy(cfg.method):
         raise ConfigError(f"--init-from: not available for method={cfg.method} (it starts from its demonstration "
                           f"buffer); train it from scratch")
-    if init_from is not None:  # a source it cannot start from is refused before any work (demonstrations, compiles)
+    if init_from is not None and not (resume and has_checkpoints):
+        # a source it cannot start from is refused before any work (demonstrations, compiles); a resumed run with
+        # checkpoints does not read its source again
         from jaxphase.stages import check_init_from
 
         check_init_from(cfg, init_from)

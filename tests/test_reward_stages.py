@@ -89,6 +89,29 @@ def test_init_from_refuses_other_envs_networks_and_non_runs_in_one_line(chained,
     assert not any((tmp_path / d).exists() for d in ("dst", "x", "y"))
 
 
+def test_a_resumed_run_does_not_read_its_init_from_source_again(chained, tmp_path, monkeypatch):
+    """The early --init-from check applies where the source is used: a fresh run (refused at once if the source is
+    gone), not a resumed one with checkpoints (it continues from its own; the source may be gone by then)."""
+    import shutil
+
+    import jaxphase.driver
+
+    class Built(Exception):
+        pass
+
+    def make_trainer(*args, **kwargs):  # the check passed: the run would go on to build its trainer
+        raise Built
+
+    monkeypatch.setattr(jaxphase.driver, "make_trainer", make_trainer)
+    resumed = tmp_path / "second"
+    shutil.copytree(chained / "second", resumed)
+    cfg = _cfg(ppo={"total_steps": 32})
+    with pytest.raises(Built):
+        run_training(cfg, resumed, resume=True, show_progress=False, init_from=tmp_path / "gone")
+    with pytest.raises(ConfigError, match="not a run directory"):
+        run_training(cfg, tmp_path / "fresh", show_progress=False, init_from=tmp_path / "gone")
+
+
 # --- the warm start -----------------------------------------------------------------------------------------
 def test_returns_to_go_and_episode_split_by_hand():
     r = np.array([0, 1, 1, 0, 0, 1], np.float32)  # two episodes of 3 steps
