@@ -8,8 +8,8 @@ off alone, 1,120 s with -O0 as well; the execution-heavy tests barely moved (the
 
 -O0 rounds some float32 results differently from the optimised program users run.
 Properties of the optimised program itself (two different programs equal bit for bit) are marked
-`@pytest.mark.full_opt`: such a test runs in a child pytest process that compiles as users do. So does the one
-test whose time is execution, the 800k-step PPO test (51 s in place, 44 s as a full_opt child). The golden-metrics
+`@pytest.mark.full_opt`: such a test runs in a child pytest process that compiles as users do. So does the
+800k-step PPO test, whose time is JAX execution (alone: 51 s in place, 44 s as a full_opt child). The golden-metrics
 runs (tests/golden) and the execution-heavy MJX batch child (fetch_support) drop the flags as well.
 `JAXPHASE_TEST_FULL_OPT=1` runs the whole suite at full optimisation.
 """

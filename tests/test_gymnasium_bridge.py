@@ -216,4 +216,5 @@ def test_bench_sb3_her_measures_both_envs_side_by_side(monkeypatch, tmp_path):
     assert result["ours"]["steps"] == result["gymnasium_robotics"]["steps"] == 60
     assert result["ratio"] == pytest.approx(result["ours"]["steps_per_s"] / result["gymnasium_robotics"]["steps_per_s"])
     assert "ratio ours / gymnasium-robotics" in sb3_her.format_table(result)
-    assert list(tmp_path.iterdir()) == []  # the bench leaves no empty SB3-<date> folders behind
+    assert not list(tmp_path.glob("SB3-*"))  # the bench leaves no empty SB3-<date> folders behind (torch's own cache
+    # folder may appear there: torch makes it on first import)
