@@ -9,8 +9,9 @@ off alone, 1,120 s with -O0 as well; the execution-heavy tests barely moved (the
 -O0 rounds some float32 results differently from the optimised program users run.
 Properties of the optimised program itself (two different programs equal bit for bit) are marked
 `@pytest.mark.full_opt`: such a test runs in a child pytest process that compiles as users do. So does the
-800k-step PPO test, whose time is JAX execution (alone: 51 s in place, 44 s as a full_opt child). The golden-metrics
-runs (tests/golden) and the execution-heavy MJX batch child (fetch_support) drop the flags as well.
+800k-step PPO test, whose time is JAX execution (alone: 51 s in place, 44 s as a full_opt child). The
+execution-heavy MJX batch child (fetch_support) drops the flags as well. The golden-metrics runs (tests/golden)
+set these flags themselves, the ones their fixtures were written with.
 `JAXPHASE_TEST_FULL_OPT=1` runs the whole suite at full optimisation.
 """
 
@@ -57,9 +58,10 @@ def pytest_pyfunc_call(pyfuncitem):
     return True
 
 
-# `JAXPHASE_TEST_COMPILE_REPORT=DIR`: each worker writes DIR/<worker>.tsv, one line a test: its seconds spent
-# tracing, lowering and compiling JAX programs in this process (child processes are not counted), to tell a
-# compile-bound test from an execution-bound one when trading size for time.
+# `JAXPHASE_TEST_COMPILE_REPORT=DIR`: each worker writes DIR/<worker>.tsv, one line a test: its wall seconds, its
+# seconds spent tracing, lowering and compiling JAX programs in this process (child processes are not counted),
+# its node id, then the CPU seconds of this process and of the child processes it waited for, to tell a
+# compile-bound test from an execution-bound one, and where the suite's CPU goes, when trading size for time.
 _REPORT_DIR = os.environ.get("JAXPHASE_TEST_COMPILE_REPORT")
 if _REPORT_DIR:
     import time
@@ -76,16 +78,26 @@ if _REPORT_DIR:
     jax.monitoring.register_event_duration_secs_listener(_listen)
     _wall_s: dict[str, float] = {}
 
+    import resource
+
+    _cpu_s: dict[str, tuple[float, float]] = {}
+
+    def _cpu(who: int) -> float:
+        r = resource.getrusage(who)
+        return r.ru_utime + r.ru_stime
+
     @pytest.hookimpl(hookwrapper=True)
     def pytest_runtest_protocol(item, nextitem):
         _current[0] = item.nodeid
-        start = time.perf_counter()
+        start, own, children = time.perf_counter(), _cpu(resource.RUSAGE_SELF), _cpu(resource.RUSAGE_CHILDREN)
         yield
         _wall_s[item.nodeid] = time.perf_counter() - start
+        _cpu_s[item.nodeid] = (_cpu(resource.RUSAGE_SELF) - own, _cpu(resource.RUSAGE_CHILDREN) - children)
 
     def pytest_sessionfinish(session):
         worker = os.environ.get("PYTEST_XDIST_WORKER", "main")
         os.makedirs(_REPORT_DIR, exist_ok=True)
         with open(os.path.join(_REPORT_DIR, f"{worker}.tsv"), "w") as f:
             for node, wall in sorted(_wall_s.items(), key=lambda kv: -kv[1]):
-                f.write(f"{wall:.2f}\t{_compile_s.get(node, 0.0):.2f}\t{node}\n")
+                own, children = _cpu_s.get(node, (0.0, 0.0))
+                f.write(f"{wall:.2f}\t{_compile_s.get(node, 0.0):.2f}\t{node}\t{own:.2f}\t{children:.2f}\n")

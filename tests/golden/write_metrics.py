@@ -2,9 +2,15 @@
 metrics.csv that `jaxphase train` writes (wall_s dropped, the one column that is not a result).
 
 Written from the code before issue 39's redesign (commit 08416fa: `git worktree add /tmp/before 08416fa`, copy
-this file to /tmp/before/tests/golden/, then `cd /tmp/before && env -u XLA_FLAGS python tests/golden/write_metrics.py`
-and copy the files back); test_golden_metrics.py trains the same runs with today's code in a fresh process with the
-same clean environment and compares the files value for value. Rerun only when a change is meant to change numbers.
+this file to /tmp/before/tests/golden/, then `cd /tmp/before && python tests/golden/write_metrics.py` and copy the
+files back); test_golden_metrics.py trains the same runs with today's code in a fresh process with the same clean
+environment and compares the files. Rerun only when a change is meant to change numbers.
+
+Both sides compile with GOLDEN_XLA_FLAGS, the test suite's fast-compile flags (LLVM at -O0), whatever the caller's
+XLA_FLAGS: the 14 runs are almost all compile time (alone on 2 cores, 2026-12-25: 87 s, 96 s of CPU, at -O0
+against 152 s, 221 s of CPU, at full optimisation). The fixtures were rewritten so from 08416fa that day; those written
+at full optimisation, which today's code matched value for value on the CPU kind that wrote them, are in git
+history (tests/golden/metrics at commit ba0e8ef).
 """
 
 from __future__ import annotations
@@ -54,13 +60,27 @@ RUNS: dict[str, tuple[str, list[str]]] = {
 }
 
 
+# the preset folders' names at 08416fa, before issue 40 named them as their envs (for the writer run there)
+FOLDERS_BEFORE = {"pyflags-reach": "pyflags_reach", "fetch-pick-and-place": "fetch_pick_and_place",
+                  "fetch-slide": "fetch_slide"}
+# XLA_FLAGS of every golden run, writer and check alike: tests/conftest.py's FAST_COMPILE_FLAGS (test_golden_metrics
+# checks they are equal); envs.fetch adds its fusion flag to them on import
+GOLDEN_XLA_FLAGS = "--xla_llvm_disable_expensive_passes=true --xla_backend_optimization_level=0"
+
+
+def preset_path(preset: str) -> Path:
+    path = CONFIGS / preset
+    folder, _, rest = preset.partition("/")
+    return path if path.exists() else CONFIGS / FOLDERS_BEFORE.get(folder, folder) / rest
+
+
 def train(name: str, out: Path) -> str:
     """The run's metrics.csv as text, without wall_s."""
     from jaxphase.config import load_config
     from jaxphase.driver import run_training
 
     preset, overrides = RUNS[name]
-    run_training(load_config(CONFIGS / preset, overrides), out / name, show_progress=False)
+    run_training(load_config(preset_path(preset), overrides), out / name, show_progress=False)
     with open(out / name / "metrics.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     fields = [k for k in rows[0] if k != "wall_s"]
@@ -71,30 +91,22 @@ def train(name: str, out: Path) -> str:
     return text.getvalue()
 
 
-def cpu_signature() -> str:
-    """The machine's float fingerprint for these runs: its architecture and, on x86, whether it has AVX-512.
-    The same code gives other last digits on an AVX-512 CPU (seen on 2026-12-24: 14 of 14 runs, at 1e-7 relative
-    in the first iteration's losses; `--xla_cpu_max_isa=AVX2` does not bring them back, turning XLA's YNNPACK
-    fusions off changes them again, so the likely source is a library that picks its kernels at run time)."""
-    import platform
-
-    arch = platform.machine()
-    try:
-        flags = next((line.split(":", 1)[1].split() for line in open("/proc/cpuinfo") if line.startswith("flags")), [])
-    except OSError:
-        flags = []
-    return f"{arch} {'avx512' if 'avx512f' in flags else 'no-avx512'}" if arch in ("x86_64", "AMD64") else arch
-
-
 def clean_env(environ: dict) -> dict:
-    """The environment a golden run gets: no XLA flags of the caller's, so every run compiles alike (a
-    pytest worker may hold other tests' flags; XLA's float results differ in the last digits between them)."""
-    return {k: v for k, v in environ.items() if k not in ("XLA_FLAGS", "JAXPHASE_XLA_FLAGS", "JAXPHASE_CPU_DEVICES")}
+    """The environment a golden run gets: GOLDEN_XLA_FLAGS instead of the caller's XLA flags, so every run
+    compiles alike (a pytest worker may hold other tests' flags; XLA's float results differ in the last digits
+    between them)."""
+    env = {k: v for k, v in environ.items() if k not in ("XLA_FLAGS", "JAXPHASE_XLA_FLAGS", "JAXPHASE_CPU_DEVICES")}
+    return {**env, "XLA_FLAGS": GOLDEN_XLA_FLAGS}
 
 
 if __name__ == "__main__":
-    # Run as a fresh process with clean_env(): envs.fetch first, so its XLA:CPU flag is set before anything
-    # computes, in the writer and in the check alike.
+    # Run as a fresh process with clean_env() (set here too, for the writer run by hand): envs.fetch first, so
+    # its XLA:CPU flag is set before anything computes, in the writer and in the check alike.
+    import os
+
+    kept = clean_env(dict(os.environ))
+    os.environ.clear()
+    os.environ.update(kept)
     sys.path.insert(0, str(ROOT))
     import envs.fetch  # noqa: F401
 
@@ -104,8 +116,6 @@ if __name__ == "__main__":
         out, args = Path(args[1]), args[2:]
     names = args or list(RUNS)
     out.mkdir(parents=True, exist_ok=True)
-    if out == OUT:  # the fixtures say where they were written (test_golden_metrics compares exactly only there)
-        (OUT / "cpu.txt").write_text(cpu_signature() + "\n")
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             (out / f"{name}.csv").write_text(train(name, Path(tmp)))
