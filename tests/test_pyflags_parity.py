@@ -46,36 +46,61 @@ def test_parity_every_step(episodes):
     check_parity(*episodes, pos_tol=1e-3, heading_tol=1e-4, obs_tol=1e-4)
 
 
+def _heading_check(x, y, msg):
+    raise AssertionError(f"heading gap {_angle_gap(x, y).max()} at {msg}")
+
+
+EXACT_FIELDS = ("reward", "alive", "respawn_timer", "reload", "ghost", "flag_carried")
+
+
 def check_parity(blue, draws, actions, rec, pos_tol, heading_tol, obs_tol):
+    """Step the reference env along each recorded JAX episode and compare every step. The reference's values
+    are gathered over the episode and compared as arrays (one numpy call a field, not one a step: the
+    per-step asserts took about two thirds of this test's time); a failure names the first step that differs,
+    with numpy's message for that step."""
     totals = {k: 0 for k in EVENT_NAMES}
     for n in range(SEEDS):
         env = ReferencePyFlags(CONFIG)
         env.reset(options={"draws": draws[n]})
+        ref = {key: [] for key in (*(f"event_{k}" for k in EVENT_NAMES), *EXACT_FIELDS, "pos", "heading",
+                                   "flag_pos", "obs")}
         for t in range(STEPS):
             action = rule_action(env, 0) if blue == "rules" else actions[n, t]
             obs, reward, terminated, truncated, info = env.step(action)
-            where = f"blue={blue} seed={n} step={t}"
             for k in EVENT_NAMES:
-                np.testing.assert_array_equal(info[k], rec[f"event_{k}"][n, t], err_msg=f"{k} at {where}")
-                totals[k] += int(info[k].sum())
-            assert reward == rec["reward"][n, t], where
-            np.testing.assert_array_equal(env.alive, rec["alive"][n, t], err_msg=where)
-            np.testing.assert_array_equal(env.respawn_timer, rec["respawn_timer"][n, t], err_msg=where)
-            np.testing.assert_array_equal(env.reload, rec["reload"][n, t], err_msg=where)
-            np.testing.assert_array_equal(env.ghost, rec["ghost"][n, t], err_msg=where)
-            np.testing.assert_array_equal(env.flag_carried, rec["flag_carried"][n, t], err_msg=where)
-            np.testing.assert_allclose(env.pos, rec["pos"][n, t], atol=pos_tol, rtol=0, err_msg=where)
-            assert _angle_gap(env.heading, rec["heading"][n, t]).max() < heading_tol, where
-            np.testing.assert_allclose(env.flag_pos, rec["flag_pos"][n, t], atol=pos_tol, rtol=0, err_msg=where)
+                ref[f"event_{k}"].append(np.array(info[k]))
+            ref["reward"].append(reward)
+            for key in EXACT_FIELDS[1:] + ("pos", "heading", "flag_pos"):
+                ref[key].append(np.array(getattr(env, key)))
+            ref["obs"].append(np.array(obs))
             for i in range(2):  # active bullets as sets (the JAX ring has fewer, never-full slots)
                 ours = rec["bullet_pos"][n, t, i][rec["bullet_active"][n, t, i]]
-                ref = env.bullet_pos[i][env.bullet_active[i]]
-                assert len(ours) == len(ref), f"bullets of tank {i} at {where}"
-                np.testing.assert_allclose(
-                    np.sort(ours, axis=0), np.sort(ref, axis=0), atol=pos_tol, rtol=0, err_msg=where
-                )
-            np.testing.assert_allclose(obs, rec["obs"][n, t], atol=obs_tol, rtol=0, err_msg=where)
+                theirs = env.bullet_pos[i][env.bullet_active[i]]
+                where = f"blue={blue} seed={n} step={t}"
+                assert len(ours) == len(theirs), f"bullets of tank {i} at {where}"
+                if len(ours) and not np.all(np.abs(np.sort(ours, axis=0) - np.sort(theirs, axis=0)) <= pos_tol):
+                    np.testing.assert_allclose(np.sort(ours, axis=0), np.sort(theirs, axis=0), atol=pos_tol, rtol=0,
+                                               err_msg=where)
             assert not terminated and truncated == (t + 1 >= STEPS)
+        got = {key: np.stack(values) for key, values in ref.items()}
+        for key, a in got.items():
+            b = rec[key][n]
+            if key.startswith("event_") or key in EXACT_FIELDS:
+                bad = (a != b).reshape(STEPS, -1).any(axis=1)
+                check = lambda x, y, msg: np.testing.assert_array_equal(x, y, err_msg=msg)  # noqa: E731
+            elif key == "heading":
+                bad = ~(_angle_gap(a, b) < heading_tol).reshape(STEPS, -1).all(axis=1)
+                check = _heading_check
+            else:
+                tol = obs_tol if key == "obs" else pos_tol
+                bad = ~np.isclose(a, b, atol=tol, rtol=0, equal_nan=True).reshape(STEPS, -1).all(axis=1)
+                check = lambda x, y, msg, tol=tol: np.testing.assert_allclose(x, y, atol=tol, rtol=0,  # noqa: E731
+                                                                              err_msg=msg)
+            if bad.any():
+                t = int(np.argmax(bad))
+                check(a[t], b[t], f"{key} at blue={blue} seed={n} step={t}")
+        for k in EVENT_NAMES:
+            totals[k] += int(got[f"event_{k}"].sum())
     # The comparison is only worth something if the games were eventful.
     assert totals["fired"] > 50 and totals["hit"] > 10 and totals["respawned"] > 10, totals
     print(blue, totals)
@@ -90,3 +115,19 @@ def test_parity_float32(blue):
     assert records["pos"].dtype == np.float32
     draws = [JaxDrawSource(k, CONFIG, STEPS) for k in keys]
     check_parity(blue, draws, actions, records, pos_tol=F32_POS_TOL, heading_tol=F32_HEADING_TOL, obs_tol=F32_OBS_TOL)
+
+
+@pytest.mark.parametrize("field", ["pos", "event_hit", "heading"])
+def test_check_parity_names_the_first_step_that_differs(episodes, field):
+    """The array-wise comparison still fails on one wrong value, and names its seed and step."""
+    blue, draws, actions, rec = episodes
+    bad = dict(rec)
+    bad[field] = rec[field].copy()
+    if field == "event_hit":
+        bad[field][0, 500] = ~bad[field][0, 500]
+    elif field == "heading":
+        bad[field][0, 500, 1] = np.nan
+    else:
+        bad[field][0, 500, 0, 0] += 0.01
+    with pytest.raises(AssertionError, match=f"{field} at blue={blue} seed=0 step=500"):
+        check_parity(blue, draws, actions, bad, pos_tol=1e-3, heading_tol=1e-4, obs_tol=1e-4)
