@@ -30,7 +30,8 @@ OLD = {
 HISTORY = ("docs/results/", "docs/journal/", "CHANGELOG.md", "tests/test_vocabulary.py")
 # per file, substrings that mark a line as the alias code of an old spelling (beside lines saying "deprecated")
 ALIASES = {"jaxphase/config.py": ("RENAMED_PRESET_DIRS = ", "(configs/fetch_slide/)"),
-           "tests/test_config_paths.py": ("fetch_slide/",)}  # the test of the old folder names' alias
+           "tests/test_config_paths.py": ("fetch_slide/",),  # the test of the old folder names' alias
+           "tests/golden/write_metrics.py": ("FOLDERS_BEFORE = ",)}  # the folder names of the fixtures' commit
 RECORDS = re.compile(r"docs/results/\S*")  # a path of a historical record keeps its name
 GOLDEN_IDS = re.compile(r"her-demos-(pyflags|fetch-pick-and-place)\b")  # tests/golden/metrics/<id>.csv
 
