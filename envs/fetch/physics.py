@@ -16,15 +16,20 @@ runs each share in chunks of `chunk` envs one after another by `lax.map` (a plai
 not compile in reasonable time on XLA:CPU, see ../shared/spec/fetch.md). Each substep is
 `envs.fetch.mjx_step.step`, MJX with the equality constraints' reference acceleration of MuJoCo C 3.11, so
 both backends step the same dynamics.
-`MujocoPhysics` steps MuJoCo C from inside `jit` through
-`jax.pure_callback` (batched with `vmap_method="broadcast_all"`), on a persistent pool of one thread per
-core, each with its own `MjData` (MuJoCo releases the GIL while it steps).
+`MujocoPhysics` steps MuJoCo C from inside `jit` as an XLA FFI custom call (`envs.host_ffi`; batched with
+`vmap_method="broadcast_all"`), on a persistent pool of one thread per core, each with its own `MjData`
+(MuJoCo releases the GIL while it steps). The call's target is named by the model's contents, its substeps,
+gripper rule, thread count and step kind, so a program that steps it is the same text in every process and
+JAX's persistent compilation cache stores it; through `jax.pure_callback` (`call="callback"`, and the fallback
+where the FFI header is not the one `envs.host_ffi` copies or JAX's default backend is not the CPU) no such
+program is ever cached. Both calls run the same host function and give the same numbers, bit for bit.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
 import contextlib
+import hashlib
 import io
 import os
 from typing import Callable
@@ -35,6 +40,8 @@ import mujoco
 import numpy as np
 from flax import struct
 from jax.extend.core import jaxpr_as_fun
+
+from envs import host_ffi
 
 GRIP_SITE = "robot0:grip"
 OBJECT_SITE = "object0"
@@ -101,19 +108,47 @@ def mujoco_readout(model: mujoco.MjModel, data: mujoco.MjData, idx: _Indices, ou
     ])
 
 
+CALLS = ("ffi", "callback")
+
+
+def _write(rets: list[np.ndarray], outs: tuple[np.ndarray, ...]) -> None:
+    for ret, out in zip(rets, outs, strict=True):
+        ret[...] = out
+
+
+def model_digest(model: mujoco.MjModel) -> str:
+    """A short hash of the compiled model's contents (`mj_saveModel`): equal models, equal digests."""
+    buf = np.empty(mujoco.mj_sizeModel(model), np.uint8)
+    mujoco.mj_saveModel(model, None, buf)
+    return hashlib.sha256(buf.tobytes()).hexdigest()[:16]
+
+
 class MujocoPhysics:
-    """MuJoCo C on all cores, called from jit through `jax.pure_callback`."""
+    """MuJoCo C on all cores, called from jit as an XLA FFI custom call (or through `jax.pure_callback`)."""
 
     name = "mujoco"
 
-    def __init__(self, model: mujoco.MjModel, n_substeps: int, block_gripper: bool, threads: int | None = None):
+    def __init__(self, model: mujoco.MjModel, n_substeps: int, block_gripper: bool, threads: int | None = None,
+                 call: str = "ffi"):
+        if call not in CALLS:
+            raise ValueError(f"MujocoPhysics call={call!r}: allowed values are {list(CALLS)}")
         self.model = model
         self.n_substeps = n_substeps
         self.block_gripper = block_gripper
         self.idx = _Indices(model)
         self.threads = max(1, threads or os.cpu_count() or 1)
+        # the FFI target is registered for XLA:CPU; a MuJoCo C env on an accelerator keeps the callback
+        cpu = jax.default_backend() == "cpu"
+        self.call = call if host_ffi.available() and cpu else "callback"
         self._pool = concurrent.futures.ThreadPoolExecutor(self.threads, thread_name_prefix="jaxphase-mujoco")
         self._workers = [self._make_worker() for _ in range(self.threads)]
+        if self.call == "ffi":
+            stem = f"jaxphase_mujoco_{model_digest(model)}_{n_substeps}_{int(block_gripper)}_{self.threads}"
+            # one handler a name and process: the first instance's host functions serve every equal one
+            self._targets = {step: f"{stem}_{'step' if step else 'forward'}" for step in (False, True)}
+            for step, target in self._targets.items():
+                host = self._host(step)
+                host_ffi.register(target, lambda args, rets, host=host: _write(rets, host(*args)))
 
     def _make_worker(self):
         m = self.model
@@ -168,8 +203,11 @@ class MujocoPhysics:
         f = jnp.float32
         result = (jax.ShapeDtypeStruct((m.nq,), f), jax.ShapeDtypeStruct((m.nv,), f),
                   jax.ShapeDtypeStruct((m.nv,), f), jax.ShapeDtypeStruct((READOUT_WIDTH,), f))
-        q, v, w, r = jax.pure_callback(self._host(step), result, state.qpos, state.qvel, state.qacc_warmstart,
-                                       mocap_pos, mocap_quat, ctrl, vmap_method="broadcast_all")
+        args = [jnp.asarray(a, f) for a in (state.qpos, state.qvel, state.qacc_warmstart, mocap_pos, mocap_quat, ctrl)]
+        if self.call == "ffi":
+            q, v, w, r = host_ffi.call(self._targets[step], result, *args)
+        else:
+            q, v, w, r = jax.pure_callback(self._host(step), result, *args, vmap_method="broadcast_all")
         return PhysicsState(q, v, w), split_readout(r)
 
     def forward(self, state: PhysicsState) -> tuple[PhysicsState, Readout]:
