@@ -61,7 +61,9 @@ def pytest_pyfunc_call(pyfuncitem):
 # `JAXPHASE_TEST_COMPILE_REPORT=DIR`: each worker writes DIR/<worker>.tsv, one line a test: its wall seconds, its
 # seconds spent tracing, lowering and compiling JAX programs in this process (child processes are not counted),
 # its node id, then the CPU seconds of this process and of the child processes it waited for, to tell a
-# compile-bound test from an execution-bound one, and where the suite's CPU goes, when trading size for time.
+# compile-bound test from an execution-bound one, and where the suite's CPU goes, when trading size for time;
+# last, how many programs it compiled and how many it loaded from JAX's persistent cache instead (in this
+# process; both 0 where the cache is off), to tell which programs tests share.
 _REPORT_DIR = os.environ.get("JAXPHASE_TEST_COMPILE_REPORT")
 if _REPORT_DIR:
     import time
@@ -73,9 +75,17 @@ if _REPORT_DIR:
         if event.startswith("/jax/core/compile/"):
             _compile_s[_current[0]] = _compile_s.get(_current[0], 0.0) + duration
 
+    _cache: dict[str, list[int]] = {}  # node -> [programs compiled, programs loaded from the persistent cache]
+
+    def _count(event: str, **_) -> None:
+        which = {"/jax/compilation_cache/cache_misses": 0, "/jax/compilation_cache/cache_hits": 1}.get(event)
+        if which is not None:
+            _cache.setdefault(_current[0], [0, 0])[which] += 1
+
     import jax.monitoring
 
     jax.monitoring.register_event_duration_secs_listener(_listen)
+    jax.monitoring.register_event_listener(_count)
     _wall_s: dict[str, float] = {}
 
     import resource
@@ -100,4 +110,6 @@ if _REPORT_DIR:
         with open(os.path.join(_REPORT_DIR, f"{worker}.tsv"), "w") as f:
             for node, wall in sorted(_wall_s.items(), key=lambda kv: -kv[1]):
                 own, children = _cpu_s.get(node, (0.0, 0.0))
-                f.write(f"{wall:.2f}\t{_compile_s.get(node, 0.0):.2f}\t{node}\t{own:.2f}\t{children:.2f}\n")
+                compiled, loaded = _cache.get(node, (0, 0))
+                f.write(f"{wall:.2f}\t{_compile_s.get(node, 0.0):.2f}\t{node}\t{own:.2f}\t{children:.2f}\t"
+                        f"{compiled}\t{loaded}\n")

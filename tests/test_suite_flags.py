@@ -31,12 +31,19 @@ def test_the_child_environment_keeps_the_other_flags():
     assert "XLA_FLAGS" not in full_opt_env({"XLA_FLAGS": " ".join(FAST_COMPILE_FLAGS)})
 
 
-def test_the_compile_report_names_each_test_with_its_compile_and_cpu_seconds(tmp_path):
+def test_the_compile_report_names_each_test_with_its_compile_and_cpu_seconds_and_cache_loads(tmp_path):
     node = "tests/test_permutation.py::test_equals_jax_random_permutation[2]"
-    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", node],
-                          cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True, timeout=300,
-                          env={**plain_env(dict(os.environ)), "JAXPHASE_TEST_COMPILE_REPORT": str(tmp_path)})
-    assert done.returncode == 0, done.stdout[-2000:]
-    wall, compile_s, name, own_cpu, children_cpu = (tmp_path / "main.tsv").read_text().splitlines()[0].split("\t")
+    env = {**plain_env(dict(os.environ)), "JAX_COMPILATION_CACHE_DIR": str(tmp_path / "cache"),
+           "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS": "0"}
+    rows = []
+    for run in ("first", "second"):  # the second run finds every program of the first in the cache
+        done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", node],
+                              cwd=Path(__file__).resolve().parents[1], capture_output=True, text=True, timeout=300,
+                              env={**env, "JAXPHASE_TEST_COMPILE_REPORT": str(tmp_path / run)})
+        assert done.returncode == 0, done.stdout[-2000:]
+        rows.append((tmp_path / run / "main.tsv").read_text().splitlines()[0].split("\t"))
+    wall, compile_s, name, own_cpu, children_cpu, compiled, loaded = rows[0]
     assert name == node and float(compile_s) > 0.0 and float(wall) > 0.0
     assert float(own_cpu) > 0.0 and float(children_cpu) == 0.0  # it starts no process
+    assert int(compiled) > 0 and int(loaded) == 0
+    assert (int(rows[1][5]), int(rows[1][6])) == (0, int(compiled))
