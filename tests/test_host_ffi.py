@@ -161,3 +161,35 @@ def test_a_fetch_mujoco_program_compiled_in_one_process_is_found_in_the_cache_by
     # the callback's program: never written, so never found (its small helper programs are)
     assert any(n.startswith("jit_run") for n in os.listdir(tmp_path / "ffi"))
     assert not any(n.startswith("jit_run") for n in os.listdir(tmp_path / "callback"))
+
+
+_TWO_DEVICES = """
+import json, sys
+sys.path[:0] = [{repo!r}, {tests!r}]
+import envs.fetch  # applies JAXPHASE_CPU_DEVICES before JAX starts
+import jax, numpy as np
+from envs.fetch.config import FetchConfig
+from envs.fetch.env import Fetch
+from envs.fetch.physics import MujocoPhysics
+import test_host_ffi as t
+keys = jax.random.split(jax.random.PRNGKey(1), 12).reshape(2, 6, 2)
+out = {{}}
+for call in ("ffi", "callback"):
+    env = Fetch(FetchConfig(task="pick-and-place", backend="mujoco"))
+    env.physics = MujocoPhysics(env.model, env.task.n_substeps, env.task.block_gripper, call=call)
+    obs = jax.pmap(t._episode_program(env))(keys)[0]
+    out[call] = np.asarray(obs).tolist()
+print(json.dumps({{"devices": jax.device_count(), "equal": out["ffi"] == out["callback"]}}))
+"""
+
+
+def test_two_devices_stepping_one_mujoco_backend_at_once_do_not_crash_it():
+    """Under pmap (or shard_map) XLA calls the physics from one thread per device at the same time; two batches
+    on the workers' MjData at once crashed the process (a segmentation fault, seen with the callback)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
+    env["JAXPHASE_CPU_DEVICES"] = "2"
+    code = _TWO_DEVICES.format(repo=str(REPO), tests=str(REPO / "tests"))
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=REPO,
+                          timeout=300)
+    assert done.returncode == 0, (done.returncode, done.stderr[-3000:])
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == {"devices": 2, "equal": True}

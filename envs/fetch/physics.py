@@ -32,6 +32,7 @@ import contextlib
 import hashlib
 import io
 import os
+import threading
 from typing import Callable
 
 import jax
@@ -142,6 +143,9 @@ class MujocoPhysics:
         self.call = call if host_ffi.available() and cpu else "callback"
         self._pool = concurrent.futures.ThreadPoolExecutor(self.threads, thread_name_prefix="jaxphase-mujoco")
         self._workers = [self._make_worker() for _ in range(self.threads)]
+        # one batch at a time on the workers' MjData: XLA calls the physics from one thread per device (pmap,
+        # shard_map over several CPU devices), and two batches on one MjData crash MuJoCo
+        self._busy = threading.Lock()
         if self.call == "ffi":
             stem = f"jaxphase_mujoco_{model_digest(model)}_{n_substeps}_{int(block_gripper)}_{self.threads}"
             # one handler a name and process: the first instance's host functions serve every equal one
@@ -190,7 +194,8 @@ class MujocoPhysics:
                     out_q[i], out_v[i], out_w[i] = d.qpos, d.qvel, d.qacc_warmstart
                     mujoco_readout(m, d, idx, out_r[i], jacp, jacr)
 
-            self._run(work, n)
+            with self._busy:
+                self._run(work, n)
             f32 = np.float32
             return (out_q.reshape(*shape, -1).astype(f32), out_v.reshape(*shape, -1).astype(f32),
                     out_w.reshape(*shape, -1).astype(f32), out_r.reshape(*shape, -1).astype(f32))
