@@ -14,7 +14,8 @@ the version XLA passes in its frame. A Python exception inside the handler is re
 error (XLA_FFI_Error_Create), so JAX raises it with its message instead of reading uninitialised outputs.
 
 Only float32 buffers are passed, any rank (a `vmap` with `vmap_method="broadcast_all"` hands the handler the
-whole batch in one call, its leading dims in each buffer).
+whole batch in one call, its leading dims in each buffer). A function must not itself run a JAX program that
+calls its own target (the calls of one target take turns).
 """
 
 from __future__ import annotations
@@ -89,7 +90,6 @@ class _CallFrame(C.Structure):
 
 _HANDLER = C.CFUNCTYPE(C.c_void_p, C.POINTER(_CallFrame))
 _registered: dict[str, tuple[Callable, object]] = {}  # name -> (function, ctypes handler kept alive)
-_lock = threading.Lock()
 
 
 def _view(buffer_ptr) -> np.ndarray:
@@ -104,6 +104,10 @@ def _view(buffer_ptr) -> np.ndarray:
 
 
 def _make_handler(name: str, fn: Callable[[Sequence[np.ndarray], Sequence[np.ndarray]], None]):
+    # XLA may call one target from several threads at once (one a device under pmap or shard_map); the calls of
+    # one target take turns, as its function may keep scratch state (MujocoPhysics: its MjData)
+    turn = threading.Lock()
+
     @_HANDLER
     def handler(frame_ptr):
         frame = frame_ptr.contents
@@ -121,7 +125,7 @@ def _make_handler(name: str, fn: Callable[[Sequence[np.ndarray], Sequence[np.nda
                                    f"{API_VERSION[0]}.{API_VERSION[1]}")
             args = [_view(frame.args.ptrs[i]) for i in range(frame.args.size)]
             rets = [_view(frame.rets.ptrs[i]) for i in range(frame.rets.size)]
-            with _lock:  # one call at a time: the function may keep per-thread scratch state
+            with turn:
                 fn(args, rets)
             return None
         except BaseException as err:  # noqa: BLE001  (returned to XLA, which raises it in the caller)
