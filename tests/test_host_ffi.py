@@ -15,6 +15,7 @@ import pytest
 import jax
 import jax.numpy as jnp
 
+from conftest import plain_env
 from envs import host_ffi
 from envs.fetch.config import FetchConfig
 from envs.fetch.env import Fetch
@@ -141,7 +142,7 @@ print(json.dumps({{"hits": sum("cache hit" in m for m in seen), "checksum": floa
 
 
 def _child(call: str, cache: Path) -> dict:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
+    env = plain_env(dict(os.environ))
     env.update(JAX_COMPILATION_CACHE_DIR=str(cache), JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS="0",
                JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES="0")
     code = _CHILD.format(repo=str(REPO), tests=str(REPO / "tests"))
@@ -186,7 +187,7 @@ print(json.dumps({{"devices": jax.device_count(), "equal": out["ffi"] == out["ca
 def test_two_devices_stepping_one_mujoco_backend_at_once_do_not_crash_it():
     """Under pmap (or shard_map) XLA calls the physics from one thread per device at the same time; two batches
     on the workers' MjData at once crashed the process (a segmentation fault, seen with the callback)."""
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
+    env = plain_env(dict(os.environ))
     env["JAXPHASE_CPU_DEVICES"] = "2"
     code = _TWO_DEVICES.format(repo=str(REPO), tests=str(REPO / "tests"))
     done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, cwd=REPO,
