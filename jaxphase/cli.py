@@ -316,6 +316,8 @@ def build_parser() -> argparse.ArgumentParser:
     bmt.add_argument("--repeats", type=_positive_int, default=2, help="rounds of the three variants (default 2)")
     bmt.add_argument("--cpu-devices", type=_positive_int, default=None,
                      help="JAX devices the CPU is split into (default: JAXPHASE_CPU_DEVICES, else one per core)")
+    bmt.add_argument("--precision", choices=["float32", "float64"], default="float32",
+                     help="MJX physics precision (default float32; float64 is the CPU default of the env)")
     bmt.add_argument("--json", action="store_true")
     bdm = bench_sub.add_parser("demo-memory", help="reward phasing's demonstrations in memory: shared across seeds "
                                                    "vs a copy per seed (XLA's memory analysis)")
@@ -483,7 +485,7 @@ def _bench_measurement(args: argparse.Namespace) -> int:
                 return _fail(f"JAXPHASE_CPU_DEVICES={env_devices!r}: not a device count (or pass --cpu-devices)")
             devices = args.cpu_devices or int(env_devices)
             result = mjx_trace.bench_mjx_trace(args.domain.removeprefix("fetch-"), args.batch, args.scan_steps,
-                                               args.repeats, devices, progress=say)
+                                               args.repeats, devices, progress=say, precision=args.precision)
             table = mjx_trace.format_table(result)
         elif args.bench == "demo-memory":
             from jaxphase.bench import demo_memory

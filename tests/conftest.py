@@ -23,7 +23,11 @@ import sys
 
 import pytest
 
-FAST_COMPILE_FLAGS = ("--xla_llvm_disable_expensive_passes=true", "--xla_backend_optimization_level=0")
+# the last: XLA:CPU's own compile-time preset (it skips HLO passes that buy run time with compile time): the backend
+# compile of a float64 MJX program 1.3-1.7x faster, the PyFlags and PPO programs' unchanged
+# (benchmarks/pilots/fast_compile_preset.py; docs/benchmarks.md, "XLA:CPU's FAST_COMPILE preset in the suite")
+FAST_COMPILE_FLAGS = ("--xla_llvm_disable_expensive_passes=true", "--xla_backend_optimization_level=0",
+                      "--xla_cpu_opt_preset=FAST_COMPILE")
 FULL_OPT = os.environ.get("JAXPHASE_TEST_FULL_OPT") == "1"
 
 if not FULL_OPT:

@@ -35,7 +35,7 @@ from envs.fetch import rules
 from envs.fetch.config import FetchConfig
 from envs.fetch.env import GRIPPER_QUAT_DELTA, MOCAP_STEP, Fetch
 from envs.fetch.model import TASKS, build_model
-from envs.fetch.physics import FINGER_JOINTS, GRIPPER_BODY, PhysicsState, _Indices
+from envs.fetch.physics import FINGER_JOINTS, GRIPPER_BODY, MjxPhysics, PhysicsState, _Indices
 
 gym.register_envs(gymnasium_robotics)
 
@@ -196,6 +196,35 @@ def _probe_start_states(task: str, seed: int) -> tuple[dict, ...]:
     return tuple(out)
 
 
+def mjx_float64_probe(task: str) -> np.ndarray:
+    """(PROBE_STEPS, 3) grip positions of probe 1 stepped by MjxPhysics in float64 (state carried in float64,
+    gymnasium's control law), from one jitted program: the forward kinematics, then a `lax.scan` of env steps."""
+    model = build_model(task)
+    start = probe_start_states(task)[1]
+    actions = probe_actions(task)[1, :PROBE_STEPS].astype(np.float64)
+    ctrl_qpos = np.array([model.jnt_qposadr[model.actuator_trnid[i, 0]] for i in range(model.nu)], dtype=int)
+    low, high = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+    with jax.enable_x64(True):
+        physics = MjxPhysics(model, TASKS[task].n_substeps, block_gripper=TASKS[task].block_gripper)
+
+        @jax.jit
+        def rollout(state, actions):
+            state, readout = physics.forward(state)
+
+            def body(carry, a):
+                state, r = carry
+                quat = r.gripper_xquat + jnp.asarray(GRIPPER_QUAT_DELTA)
+                ctrl = jnp.clip(state.qpos[ctrl_qpos] + a[3], low, high)
+                state, r = physics.step(state, r.gripper_xpos + MOCAP_STEP * a[:3], quat / jnp.linalg.norm(quat),
+                                        ctrl)
+                return (state, r), r.grip_pos
+
+            return jax.lax.scan(body, (state, readout), actions)[1]
+
+        state = PhysicsState(*(jnp.asarray(start[k], jnp.float64) for k in ("qpos", "qvel", "warm")))
+        return np.asarray(rollout(state, jnp.asarray(actions)))
+
+
 def gym_probe_grip(task: str, starts: list[dict], actions: np.ndarray) -> np.ndarray:
     """(PROBES, PROBE_STEPS, 3) gymnasium grip positions under the open-loop probe actions."""
     g = gym_env(task)
@@ -253,7 +282,8 @@ def _batch_in_split_child(task: str, seed: int) -> dict:
     env = {**os.environ, "JAXPHASE_CPU_DEVICES": str(MJX_DEVICES)}
     env.pop("JAXPHASE_XLA_FLAGS", None)  # the child needs the package's fusion flag
     # no device count of the parent's, and full optimisation: this child runs hundreds of MJX episodes
-    drop = ("--xla_force_host_platform_device_count", "--xla_backend_optimization_level", "--xla_llvm_disable_expensive_passes")
+    drop = ("--xla_force_host_platform_device_count", "--xla_backend_optimization_level", "--xla_llvm_disable_expensive_passes",
+            "--xla_cpu_opt_preset")
     flags = [f for f in env.pop("XLA_FLAGS", "").split() if not f.startswith(drop)]
     if flags:
         env["XLA_FLAGS"] = " ".join(flags)

@@ -107,6 +107,7 @@ def test_each_measurement_subcommand_has_help_in_process(name, capsys):
     (["bench", "startup", "--seeds", "0"], "--seeds"),
     (["bench", "mjx-trace", "slide"], "domain"),
     (["bench", "mjx-trace", "--cpu-devices", "0"], "--cpu-devices"),
+    (["bench", "mjx-trace", "--precision", "float16"], "--precision"),
     (["bench", "demo-memory", "--seeds", "4", "x"], "--seeds"),
 ])
 def test_a_bad_flag_is_one_line_naming_it_and_exit_2(argv, names, capsys):
@@ -149,6 +150,9 @@ def test_mjx_trace_and_scale_out_tables_from_their_children(monkeypatch):
     assert calls[0][2] == {"JAXPHASE_CPU_DEVICES": "2"}
     table = mjx_trace.format_table(result)
     assert "shipped against twice: tracing x3.00 faster, trace + compile 4.0 -> 2.0 s (x2.00)" in table
+    calls.clear()
+    result = mjx_trace.bench_mjx_trace("slide", 4, 2, repeats=1, cpu_devices=2, progress=None, precision="float64")
+    assert {k["precision"] for _, k, _ in calls} == {"float64"} and "MJX (float64 physics)" in mjx_trace.format_table(result)
 
     calls.clear()
     result = scale_out.bench_devices("configs/pyflags/temporal_cpu.yaml", devices=(1, 2), seeds=4,

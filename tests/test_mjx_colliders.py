@@ -45,9 +45,28 @@ def _cylinder_sdf(p):
     return min(max(a0, a1), 0.0) + np.hypot(max(a0, 0.0), max(a1, 0.0))
 
 
+def _cylinder_sdf_and_gradient(p):
+    """_cylinder_sdf and its gradient in p (outside the cylinder, the unit vector away from its nearest point)."""
+    rxy = np.hypot(p[0], p[1])
+    a0, a1 = rxy - RADIUS, abs(p[2]) - HALF_HEIGHT
+    g0 = np.array([p[0] / rxy, p[1] / rxy, 0.0]) if rxy > 0 else np.zeros(3)
+    g1 = np.array([0.0, 0.0, np.sign(p[2])])
+    e0, e1 = max(a0, 0.0), max(a1, 0.0)
+    outside = np.hypot(e0, e1)
+    if outside > 0:
+        return outside, (e0 * g0 + e1 * g1) / outside
+    return max(a0, a1), (g0 if a0 >= a1 else g1)
+
+
 def _exact_distance(center, rot, rng) -> float:
-    fits = [minimize(lambda u: _cylinder_sdf(center + rot @ (u * FINGER)), x0, bounds=[(-1, 1)] * 3,
-                     method="L-BFGS-B", options=dict(ftol=1e-15, gtol=1e-12)) for x0 in rng.uniform(-1, 1, (4, 3))]
+    """The minimum of the SDF over the box (u in [-1, 1]^3 scales its half sizes), with the SDF's analytic
+    gradient: scipy's finite differences took about 3x as long (docs/benchmarks.md, fourth session of 2026-12-25)."""
+    def sdf(u):
+        value, grad = _cylinder_sdf_and_gradient(center + rot @ (u * FINGER))
+        return value, FINGER * (rot.T @ grad)
+
+    fits = [minimize(sdf, x0, jac=True, bounds=[(-1, 1)] * 3, method="L-BFGS-B",
+                     options=dict(ftol=1e-15, gtol=1e-12)) for x0 in rng.uniform(-1, 1, (4, 3))]
     return min(f.fun for f in fits)
 
 

@@ -72,6 +72,16 @@ ref = np.stack([reference(c) for c in (0.0, 1.0)], 1)
 out["x64_vs_numpy"] = float(np.abs(np.asarray(split64[0], np.float64) - ref).max())
 out["x64_device_set"] = len(split64[0].sharding.device_set)
 out["x64_dtypes"] = [str(a.dtype) for a in split64]
+# x64 traces once too: the primitive's output types trace the function, its lowering batches that jaxpr
+def counted_wide(x, y):
+    traces.append(1)
+    return wide(x, y)
+traces[:] = []
+once64 = jax.jit(jax.vmap(chunked_vmap(counted_wide, chunk=3, devices=2, x64=True)))(x, y)
+out["x64_traces_once"], traces[:] = len(traces), []
+twice64 = jax.jit(jax.vmap(chunked_vmap(counted_wide, chunk=3, devices=2, x64=True, trace_once=False)))(x, y)
+out["x64_traces_twice"] = len(traces)
+out["x64_once_equal"] = all(bool(jnp.array_equal(a, b)) for a, b in zip(once64, twice64))
 
 out["physics_devices_auto"] = make_fetch("pick-and-place", backend="mjx").physics.devices
 out["physics_devices_1"] = make_fetch("pick-and-place", backend="mjx", mjx_devices=1).physics.devices
@@ -119,6 +129,8 @@ def test_chunked_vmap_traces_its_function_once(child):
     values."""
     assert child["traces_once"] == 1 and child["traces_twice"] == 2
     assert child["once_equal"] and child["single_equal"]
+    # x64 (the float64 physics): its output types and its lowering, once (before 2026-12-25: twice), same values
+    assert child["x64_traces_once"] == 1 and child["x64_traces_twice"] == 2 and child["x64_once_equal"]
 
 
 def test_mjx_devices_auto_uses_every_cpu_device_and_rejects_too_many(child):

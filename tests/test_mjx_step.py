@@ -20,7 +20,7 @@ import fetch_support as fs
 from envs.fetch import mjx_step
 from envs.fetch.env import GRIPPER_QUAT_DELTA, MOCAP_STEP
 from envs.fetch.model import build_model
-from envs.fetch.physics import GRIP_SITE, GRIPPER_BODY, MjxPhysics, PhysicsState
+from envs.fetch.physics import GRIP_SITE, GRIPPER_BODY
 
 TASK = "pick-and-place"
 
@@ -115,25 +115,7 @@ def test_mjx_physics_follows_mujoco_c_over_20_env_steps_in_float64(task):
             mujoco.mj_forward(model, c)
         theirs.append(c.site_xpos[grip_site].copy())
 
-    with jax.enable_x64(True):
-        physics = MjxPhysics(model, 20, block_gripper=block)
-
-        @jax.jit
-        def rollout(state, actions):
-            state, readout = physics.forward(state)
-
-            def body(carry, a):
-                state, r = carry
-                quat = r.gripper_xquat + jnp.asarray(delta)
-                ctrl = jnp.clip(state.qpos[ctrl_qpos] + a[3], low, high)
-                state, r = physics.step(state, r.gripper_xpos + MOCAP_STEP * a[:3], quat / jnp.linalg.norm(quat),
-                                        ctrl)
-                return (state, r), r.grip_pos
-
-            return jax.lax.scan(body, (state, readout), actions)[1]
-
-        state = PhysicsState(*(jnp.asarray(start[k], jnp.float64) for k in ("qpos", "qvel", "warm")))
-        ours = np.asarray(rollout(state, jnp.asarray(actions)))
+    ours = fs.mjx_float64_probe(task)
     gap = np.abs(ours - np.array(theirs)).max()
     moved = np.abs(np.array(theirs)[-1] - np.array(theirs)[0]).max()
     print(f"{task}: MJX (mjx_step) vs MuJoCo C, float64, {fs.PROBE_STEPS} steps: {gap:.2e} m "

@@ -41,11 +41,13 @@ TIMING = ("wall_s",)
 KEPT_JAX = ("JAX_COMPILATION_CACHE_DIR", "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS")  # the suite's cache
 
 
-def _child_env(extra: dict | None = None) -> dict:
+def _child_env(extra: dict | None = None, drop: tuple[str, ...] = ()) -> dict:
     """No JAX settings of this process's (a coordinator, a process count), except its compilation cache; its
-    XLA flags (the suite's fast compile) less the device count, which comes from --devices or `extra`."""
+    XLA flags (the suite's fast compile) less the device count, which comes from --devices or `extra`, and
+    less the flags named in `drop`."""
     env = {k: v for k, v in os.environ.items() if not k.startswith(("JAX_", "SLURM_")) or k in KEPT_JAX}
-    flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith("--xla_force_host_platform_device_count")]
+    drop = ("--xla_force_host_platform_device_count", *drop)
+    flags = [f for f in env.get("XLA_FLAGS", "").split() if not f.startswith(drop)]
     extra = dict(extra or {})
     env["XLA_FLAGS"] = " ".join(flags + extra.pop("XLA_FLAGS", "").split())
     env.update(extra)
@@ -56,9 +58,10 @@ def _cmd(cfg_file: Path, out: Path, *args: str, quiet: bool = True) -> list[str]
     return [sys.executable, "-m", "jaxphase.cli", "train", str(cfg_file), "--out", str(out), *(["--quiet"] * quiet), *args]
 
 
-def _train(cfg_file: Path, out: Path, *args: str, env: dict | None = None, quiet: bool = True) -> subprocess.CompletedProcess:
+def _train(cfg_file: Path, out: Path, *args: str, env: dict | None = None, quiet: bool = True,
+           drop: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
     done = subprocess.run(_cmd(cfg_file, out, *args, quiet=quiet), capture_output=True, text=True, timeout=600,
-                          env=_child_env(env))
+                          env=_child_env(env, drop))
     assert done.returncode == 0, done.stderr[-3000:]
     return done
 
@@ -116,10 +119,13 @@ def test_seeds_over_4_devices_match_1_device(runs):
 
 def test_seeds_one_at_a_time_are_bit_identical_on_1_and_4_devices(runs, tmp_path):
     # run.seed_batching: map: each seed runs alone in the same compiled one-seed program, on whichever device
-    # holds it, so the count a device holds never reaches XLA's compilation
+    # holds it, so the count a device holds never reaches XLA's compilation. Both runs compile without the suite's
+    # FAST_COMPILE preset: under it the two programs round apart (seen 2026-12-25, fourth session); without it
+    # they were equal bit for bit at -O0 (the suite's flags before) and at full optimisation (the suite's before that).
     one, four = tmp_path / "map_one", tmp_path / "map_four"
-    _train(runs["file"], one, "--devices", "1", "--set", "run.seed_batching=map")
-    done = _train(runs["file"], four, "--devices", "4", "--set", "run.seed_batching=map", quiet=False)
+    preset = ("--xla_cpu_opt_preset",)
+    _train(runs["file"], one, "--devices", "1", "--set", "run.seed_batching=map", drop=preset)
+    done = _train(runs["file"], four, "--devices", "4", "--set", "run.seed_batching=map", quiet=False, drop=preset)
     assert "4 cpu device(s): seeds split 4 way(s)" in done.stderr  # really 4 devices, not 1 again
     assert _rows(one) == _rows(four)
     (sa, pa), (sb, pb) = _params(one), _params(four)

@@ -232,7 +232,8 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
     traces `fn` for the primal and again for the batch, as before 2026-12-16 (`jaxphase bench mjx-trace`).
     `x64`: `fn` computes in float64 inside (float32 in and out): each device's share then runs as one opaque
     primitive, traced and lowered under `jax.enable_x64` (`envs.fetch.local_x64.float64_call`), in the same
-    chunks; `trace_once` does not apply there."""
+    chunks; with `trace_once` its lowering batches the jaxpr traced for its output types instead of tracing
+    `fn` again."""
 
     traced = {}  # fn's jaxpr per input types: traced once, for the env and again for the batch rule
 
@@ -273,7 +274,10 @@ def chunked_vmap(fn: Callable, chunk: int, devices: int = 1, trace_once: bool = 
         # lowered inside a primitive's lowering)
         from envs.fetch.local_x64 import float64_call
 
-        opaque = float64_call(fn, lambda *args: in_chunks(jax.vmap(fn), args))
+        # the primitive's output types trace `fn` for one env (under x64); with trace_once its lowering batches
+        # that jaxpr rather than tracing fn again: MJX's Python runs once a program (docs/benchmarks.md)
+        one_x64 = (lambda *args: one_env(args)(*args)) if trace_once else fn
+        opaque = float64_call(one_x64, lambda *args: in_chunks(jax.vmap(one_x64), args))
         per_env, per_device = opaque, jax.vmap(opaque)
     else:
         per_env = lambda *args: one_env(args)(*args)  # noqa: E731

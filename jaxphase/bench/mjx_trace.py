@@ -14,8 +14,10 @@ Each variant in a fresh process (`jaxphase.bench.child`; MJX on `cpu_devices` CP
 `jaxphase bench env fetch-*` (`jaxphase.bench.fetch.jax_rollout`: `lax.scan` of `scan_steps` vmapped env steps
 from `batch` resets) lowered (tracing) and compiled (XLA) apart, then the median of 3 timed runs and a
 checksum of the observations. Variants alternate for `repeats` rounds; medians and ratios. MJX's physics in
-float32 (`precision="float32"`): in float64, the CPU default since 2026-12-16, `trace_once` does not apply
-(the step is one opaque primitive, `envs.fetch.local_x64`).
+float32 by default; `precision="float64"` (the CPU default since 2026-12-16: the step is one opaque primitive,
+`envs.fetch.local_x64`) compares the same variants there, where `twice` traces MJX's step for the primitive's
+output types and again when it is lowered, and `once` lowers the batch of that first trace's jaxpr (shipped
+since 2026-12-25).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ VARIANTS = {"twice": (False, False), "once": (True, False), "shipped": (True, Tr
 TASKS = ("slide", "pick-and-place")
 
 
-def measure(task: str, batch: int, scan_steps: int, variant: str) -> dict:
+def measure(task: str, batch: int, scan_steps: int, variant: str, precision: str = "float32") -> dict:
     """Trace, compile and run time of one variant's rollout, in this process (JAXPHASE_CPU_DEVICES set)."""
     import envs.fetch  # noqa: F401  (XLA flags before JAX starts)
     import jax
@@ -43,7 +45,7 @@ def measure(task: str, batch: int, scan_steps: int, variant: str) -> dict:
     env = Fetch(FetchConfig(task=task, backend="mjx", horizon=10**9))
     trace_once, share_kinematics = VARIANTS[variant]
     p = env.physics
-    env.physics = MjxPhysics(p.model, p.n_substeps, p.block_gripper, p.chunk, devices=p.devices, precision="float32",
+    env.physics = MjxPhysics(p.model, p.n_substeps, p.block_gripper, p.chunk, devices=p.devices, precision=precision,
                              trace_once=trace_once, share_kinematics=share_kinematics)
     state = jax.jit(jax.vmap(env.reset))(jax.random.split(jax.random.PRNGKey(0), batch))
     fn = jax_rollout(env, batch, scan_steps)
@@ -65,27 +67,27 @@ def measure(task: str, batch: int, scan_steps: int, variant: str) -> dict:
 
 def bench_mjx_trace(task: str = "slide", batch: int = 64, scan_steps: int = 10, repeats: int = 2,
                     cpu_devices: int = 2, timeout_s: float = 900,
-                    progress: Callable[[str], None] | None = print) -> dict:
+                    progress: Callable[[str], None] | None = print, precision: str = "float32") -> dict:
     """Every variant, alternating, `repeats` rounds; returns the `--json` object (per-round rows and medians)."""
     say = progress or (lambda _msg: None)
     rows = []
     for r in range(repeats):
         for variant in VARIANTS:
             row = run_child("jaxphase.bench.mjx_trace", {"task": task, "batch": batch, "scan_steps": scan_steps,
-                                                         "variant": variant},
+                                                         "variant": variant, "precision": precision},
                             {"JAXPHASE_CPU_DEVICES": str(cpu_devices)}, timeout_s)
             rows.append({"round": r + 1, **row})
             say(f"  round {r + 1}, traced {variant}: trace {row['trace_s']:.1f} s, compile {row['compile_s']:.1f} s, "
                 f"{row['steps_per_s']:.0f} steps/s, checksum {row['checksum']:.6f}")
     medians = {v: {k: statistics.median(x[k] for x in rows if x["variant"] == v)
                    for k in ("trace_s", "compile_s", "steps_per_s")} for v in VARIANTS}
-    return {"task": task, "batch": batch, "scan_steps": scan_steps, "repeats": repeats,
+    return {"task": task, "batch": batch, "scan_steps": scan_steps, "repeats": repeats, "precision": precision,
             "devices": rows[0]["devices"], "rows": rows, "medians": medians}
 
 
 def format_table(result: dict) -> str:
     med = result["medians"]
-    lines = [f"{result['task']}, batch {result['batch']}, MJX (float32 physics) on {result['devices']} device(s), "
+    lines = [f"{result['task']}, batch {result['batch']}, MJX ({result['precision']} physics) on {result['devices']} device(s), "
              f"medians of {result['repeats']}:",
              f"{'variant':>8} {'trace s':>8} {'compile s':>10} {'total s':>8} {'steps/s':>8}"]
     for v, m in med.items():

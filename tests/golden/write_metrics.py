@@ -10,7 +10,10 @@ Both sides compile with GOLDEN_XLA_FLAGS, the test suite's fast-compile flags (L
 XLA_FLAGS: the 14 runs are almost all compile time (alone on 2 cores, 2026-12-25: 87 s, 96 s of CPU, at -O0
 against 152 s, 221 s of CPU, at full optimisation). The fixtures were rewritten so from 08416fa that day; those written
 at full optimisation, which today's code matched value for value on the CPU kind that wrote them, are in git
-history (tests/golden/metrics at commit ba0e8ef).
+history (tests/golden/metrics at commit ba0e8ef). Rewritten again from 08416fa on 2026-12-25 (fourth session) when
+the suite's flags gained XLA:CPU's FAST_COMPILE preset: it rounds floats in the last digits differently (with the
+old fixtures, 2 of the 14 runs failed the check: a return 2e-7 apart, one demo state of 64 classified apart); the
+earlier ones are at commit 06eb921.
 """
 
 from __future__ import annotations
@@ -65,7 +68,7 @@ FOLDERS_BEFORE = {"pyflags-reach": "pyflags_reach", "fetch-pick-and-place": "fet
                   "fetch-slide": "fetch_slide"}
 # XLA_FLAGS of every golden run, writer and check alike: tests/conftest.py's FAST_COMPILE_FLAGS (test_golden_metrics
 # checks they are equal); envs.fetch adds its fusion flag to them on import
-GOLDEN_XLA_FLAGS = "--xla_llvm_disable_expensive_passes=true --xla_backend_optimization_level=0"
+GOLDEN_XLA_FLAGS = "--xla_llvm_disable_expensive_passes=true --xla_backend_optimization_level=0 --xla_cpu_opt_preset=FAST_COMPILE"
 
 
 def preset_path(preset: str) -> Path:
