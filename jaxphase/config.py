@@ -25,6 +25,7 @@ PYFLAGS_ACTION_SPACES = ("appendix", "unit")  # as envs.pyflags.config.ACTION_BO
 FETCH_BACKENDS = ("auto", "mujoco", "mjx")  # as envs.fetch.config.BACKENDS (not imported: it loads mujoco)
 FETCH_REWARD_FORMS = ("gymnasium", "paper")
 ACTIVATIONS = ("tanh", "relu")
+MINIBATCH_LAYOUTS = ("batch_major", "features_major")  # ppo.minibatch_layout: obs (mb, obs_size) or (obs_size, mb)
 HER_RELABELS = ("future", "none")  # her.relabel: HER's "future" strategy, or no relabelling (PyFlags: no goal)
 MIXINGS = ("step", "block", "prefix")  # temporal phasing V1, V2, V3
 SCHEDULES = ("dynamic", "fixed")
@@ -204,6 +205,7 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     normalize_advantage: bool = True
     normalize_observations: bool = True
+    minibatch_layout: str = "batch_major"
 
     HELP: typing.ClassVar[dict[str, str]] = dict(
         total_steps="env steps per seed of the whole run",
@@ -220,6 +222,10 @@ class PPOConfig:
         max_grad_norm="the gradient's global norm is clipped to this",
         normalize_advantage="advantages standardised per minibatch",
         normalize_observations="observations normalised by their running mean and std",
+        minibatch_layout="how the SGD holds a minibatch's observations: batch_major (minibatch, obs_size); "
+                         "features_major (obs_size, minibatch), each layer kernel^T @ x: the same arithmetic, floats "
+                         "apart in the last digits, and on XLA:CPU no faster in the whole SGD "
+                         "(benchmarks/pilots/minibatch_layout.py)",
     )
 
     RULES: typing.ClassVar[dict[str, Rule]] = _rules(
@@ -235,6 +241,7 @@ class PPOConfig:
         ent_coef=(lambda v: v >= 0.0, "a number >= 0"),
         vf_coef=(lambda v: v >= 0.0, "a number >= 0"),
         max_grad_norm=(_positive, "a number > 0"),
+        minibatch_layout=_one_of(MINIBATCH_LAYOUTS),
     )
 
     @property

@@ -33,6 +33,10 @@ class RunningStats:
         m2 = self.m2 + b_m2 + delta**2 * self.count * n / total
         return RunningStats(mean, m2, total)
 
-    def normalize(self, obs: jax.Array, clip: float = 5.0) -> jax.Array:
+    def normalize(self, obs: jax.Array, clip: float = 5.0, features_major: bool = False) -> jax.Array:
+        """(obs - mean) / std, clipped; obs (..., size), or (size, ...) with `features_major`."""
         var = jnp.where(self.count > 1, self.m2 / jnp.maximum(self.count - 1, 1.0), 1.0)
-        return jnp.clip((obs - self.mean) / jnp.sqrt(var + 1e-6), -clip, clip)
+        mean, std = self.mean, jnp.sqrt(var + 1e-6)
+        if features_major:
+            mean, std = (a.reshape(a.shape + (1,) * (obs.ndim - 1)) for a in (mean, std))
+        return jnp.clip((obs - mean) / std, -clip, clip)

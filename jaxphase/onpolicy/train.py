@@ -60,6 +60,10 @@ class Trainer:
     rollout: Callable | None = None
     sgd: Callable | None = None
     epoch_permutations: Callable | None = None  # k_upd -> (update_epochs, batch) shuffles that sgd takes
+    # minibatches(data, perm) -> one epoch's minibatches as the SGD's loss takes them (ppo.minibatch_layout),
+    # and minibatch_apply(model, obs) -> the network on such a minibatch's observations
+    minibatches: Callable | None = None
+    minibatch_apply: Callable | None = None
 
     def policy_model(self, state: TrainState) -> tuple:
         """What acting reads of a (seed's, or batched) train state: (params, obs_stats)."""
@@ -115,6 +119,16 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, de
         return network.apply(params, stats.normalize(obs) if p.normalize_observations else obs, method=method)
 
     apply = lambda model, obs: _net(model, obs)
+    features_major = p.minibatch_layout == "features_major"
+
+    def minibatch_apply(model, obs):
+        """The network as the SGD's loss calls it: on a minibatch's observations in `ppo.minibatch_layout`
+        (features-major: (obs_size, minibatch), `ActorCritic.features_major`); the outputs batch-major."""
+        if not features_major:
+            return apply(model, obs)
+        params, stats = model
+        x = stats.normalize(obs, features_major=True) if p.normalize_observations else obs
+        return network.apply(params, x, method=ActorCritic.features_major)
     policy = lambda model, obs: _net(model, obs, ActorCritic.policy)
     value = lambda model, obs: _net(model, obs, ActorCritic.value)
     critic = lambda model, obs: _net(model, obs, ActorCritic.values)  # every value head: (..., heads)
@@ -139,7 +153,7 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, de
     def update_minibatch(carry, mb):
         params, opt_state, stats, schedule = carry
         grad_fn = jax.value_and_grad(algo.loss, has_aux=True)
-        net = lambda prm, obs: apply((prm, stats), obs)
+        net = lambda prm, obs: minibatch_apply((prm, stats), obs)
         (_, metrics), grads = grad_fn(params, net, mb, schedule)
         updates, opt_state = optimizer.update(grads, opt_state, params)
         params = optax.apply_updates(params, updates)
@@ -151,10 +165,18 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, de
         alone, so the iteration draws them before its rollout, where XLA:CPU may sort them beside it."""
         return jax.vmap(lambda k: fast_permutation(k, batch))(jax.random.split(k_upd, p.update_epochs))
 
+    def minibatches(data: dict, perm: jax.Array) -> dict:
+        """The epoch's minibatches, (num_minibatches, minibatch, ...) in the order of `perm`; features-major
+        observations as (num_minibatches, obs_size, minibatch) (`minibatch_apply` takes them so)."""
+        out = jax.tree.map(lambda x: x[perm].reshape((p.num_minibatches, minibatch) + x.shape[1:]), data)
+        if features_major:
+            out["obs"] = jnp.swapaxes(out["obs"], 1, 2)
+        return out
+
     def update_epoch(carry, perm_or_key):
         params, opt_state, stats, schedule, data = carry
         perm = perm_or_key if shuffle_before_rollout else jax.random.permutation(perm_or_key, batch)
-        shuffled = jax.tree.map(lambda x: x[perm].reshape((p.num_minibatches, minibatch) + x.shape[1:]), data)
+        shuffled = minibatches(data, perm)
         (params, opt_state, stats, schedule), metrics = jax.lax.scan(
             update_minibatch, (params, opt_state, stats, schedule), shuffled)
         return (params, opt_state, stats, schedule, data), metrics
@@ -245,7 +267,8 @@ def make_train(cfg: TrainConfig, demonstrations: Any = None, env: Any = None, de
 
     return Trainer(cfg, init, init_seeds, iteration, chunk, train, apply, network, raw_env, spec, algo, demonstrations,
                    demonstrator, chunk_shared, optimizer, rollout=rollout, sgd=sgd,
-                   epoch_permutations=epoch_permutations)
+                   epoch_permutations=epoch_permutations, minibatches=minibatches,
+                   minibatch_apply=minibatch_apply)
 
 
 def check_demonstrator(demonstrator: Any, raw_env: Any, spec: Any) -> None:
