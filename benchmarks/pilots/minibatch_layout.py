@@ -10,15 +10,19 @@ minibatches x 4 epochs, (64, 64) tanh actor and critic, observation normalisatio
 - the trainer's SGD phase (`Trainer.sgd`) with each layout;
 - one whole iteration (`Trainer.chunk` of 10, divided by 10) with each layout.
 
-It also prints how far apart the two layouts' parameters are after one chunk (float rounding only).
+It also prints how far apart the two layouts' parameters are after one chunk (float rounding only), and with
+`--hlo` every matmul of the two compiled SGD programs: its output shape, contracting dimensions and whether
+XLA:CPU runs it through YNNPACK (a `__ynn_fusion`) or its own dot (Eigen): to see whether XLA kept the
+features-major layout the program asks for.
 
-    python benchmarks/pilots/minibatch_layout.py [--env pyflags|pyflags-reach] [--rounds 30]
+    python benchmarks/pilots/minibatch_layout.py [--env pyflags|pyflags-reach] [--rounds 30] [--hlo]
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import re
 import statistics
 import time
 
@@ -45,10 +49,26 @@ def dense_towers(features_major: bool):
     return run
 
 
+def matmuls(hlo: str) -> list[tuple[str, str, str]]:
+    """(library, output shape, contracting dims) of every dot in an optimised HLO module's text."""
+    ynn = set(re.findall(r"calls=%(\S+?),.*__ynn_fusion", hlo))
+    out, computation = [], None
+    for line in hlo.splitlines():
+        head = re.match(r"^%?(\S+) \(.*\) -> .* \{$", line)
+        if head:
+            computation = head.group(1)
+        if " dot(" in line:
+            shape = re.search(r"= (f32\[[0-9,]*\])", line).group(1)
+            dims = re.search(r"lhs_contracting_dims=\{(\d+)\}, rhs_contracting_dims=\{(\d+)\}", line).groups()
+            out.append(("YNNPACK" if computation in ynn else "XLA dot", shape, f"lhs {dims[0]}, rhs {dims[1]}"))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--env", default="pyflags", choices=["pyflags", "pyflags-reach"])
     ap.add_argument("--rounds", type=int, default=30)
+    ap.add_argument("--hlo", action="store_true", help="list the matmuls of both compiled SGD programs")
     args = ap.parse_args()
 
     base = ppo_config(args.env, 512 * 400, 512, (64, 64), 32, 64, 4, 4, 10)
@@ -68,6 +88,11 @@ def main() -> None:
         perms = jax.jit(trainer.epoch_permutations)(jax.random.PRNGKey(2))
         sgd_args = (state.params, state.opt_state, state.obs_stats.update(tr["obs"]), state.schedule, data, perms)
         programs[f"SGD, {layout}"] = (jax.jit(trainer.sgd).lower(*sgd_args).compile(), sgd_args, 1)
+        if args.hlo:
+            found = matmuls(programs[f"SGD, {layout}"][0].as_text())
+            print(f"SGD, {layout}: {len(found)} matmuls, {sum(f[0] == 'YNNPACK' for f in found)} through YNNPACK")
+            for library, shape, dims in found:
+                print(f"  {library:8} {shape:14} contracting {dims}")
         chunk = jax.jit(trainer.chunk).lower(state).compile()
         programs[f"iteration, {layout}"] = (chunk, (state,), cfg.run.chunk_iterations)
         params_after[layout] = chunk(state)[0].params
