@@ -6,7 +6,7 @@ Three workloads, each in a fresh process per flag set, the two flag sets alterna
   almost all compile time);
 - `mjx`: one float64 MJX program, 20 env steps of Slide's physics in a `lax.scan` (the program of
   tests/test_mjx_step.py's float64 comparison);
-- `mjx-batch`: the MJX batch child of the Fetch parity tests (tests/fetch_support.py `_batch_here`: Slide's 8
+- `mjx-batch`: the MJX batch child of the Fetch parity tests (tests/fetch_support.py `save_batch`: Slide's 8
   probes and 200 demonstrator episodes of 50 steps, float64 physics, over 2 CPU devices). That child compiles
   at full optimisation (it executes hundreds of episodes), so here the preset is compared with no flag at all,
   not on top of -O0.
@@ -93,7 +93,10 @@ def mjx_batch() -> dict:
     seconds = _listen()
     import fetch_support as fs
 
-    fs._batch_here("slide", "mjx", 0)
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:  # what the parity tests' child runs and writes
+        fs.save_batch("slide", "mjx", 0, str(Path(tmp) / "batch.npz"))
     return {"seconds": seconds}
 
 

@@ -12,8 +12,8 @@ minibatches x 4 epochs, (64, 64) tanh actor and critic, observation normalisatio
 
 It also prints how far apart the two layouts' parameters are after one chunk (float rounding only), and with
 `--hlo` every matmul of the two compiled SGD programs: its output shape, contracting dimensions and whether
-XLA:CPU runs it through YNNPACK (a `__ynn_fusion`) or its own dot (Eigen): to see whether XLA kept the
-features-major layout the program asks for.
+XLA:CPU runs it through YNNPACK (a `__ynn_fusion`) or its own dot (Eigen), and its transposes: to see whether
+XLA kept the features-major layout the program asks for.
 
     python benchmarks/pilots/minibatch_layout.py [--env pyflags|pyflags-reach] [--rounds 30] [--hlo]
 """
@@ -93,6 +93,8 @@ def main() -> None:
             print(f"SGD, {layout}: {len(found)} matmuls, {sum(f[0] == 'YNNPACK' for f in found)} through YNNPACK")
             for library, shape, dims in found:
                 print(f"  {library:8} {shape:14} contracting {dims}")
+            moved = re.findall(r"= (f32\[[0-9,]*\]\{[0-9,]*\}) transpose\(", programs[f"SGD, {layout}"][0].as_text())
+            print(f"  transposes: {len(moved)} {sorted(set(moved))}")
         chunk = jax.jit(trainer.chunk).lower(state).compile()
         programs[f"iteration, {layout}"] = (chunk, (state,), cfg.run.chunk_iterations)
         params_after[layout] = chunk(state)[0].params
